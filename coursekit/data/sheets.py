@@ -1,0 +1,3 @@
+"""Built-in procedural sprite sheets and cut-out characters (chapters 01, 02)."""
+
+__all__: list[str] = []

@@ -1,0 +1,90 @@
+"""What a graded task is: an id, its points, the function the student writes, and its cases.
+
+Chapter modules in :mod:`coursekit.grading.tasks` (``chNN.py``) each define ``TASKS``, a list of
+:class:`Task`. A case's expected value is computed by coursekit's reference implementation when the
+case is built, in the grader's own process, before any student code runs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+__all__ = ["Case", "Task"]
+
+
+@dataclass
+class Case:
+    """One call of the student's function and the answer it must give.
+
+    Parameters
+    ----------
+    args, kwargs
+        Passed to the student's function (picklable: they may cross a process boundary).
+    expected
+        The right answer (arrays, numbers, tuples of them, or anything ``compare`` understands).
+    label : str
+        A short description shown to the student, e.g. ``"random 6-node hierarchy, seed 3"``.
+    hint : str, optional
+        Shown when this case fails; defaults to the task's hint.
+    compare : callable, optional
+        ``compare(expected, actual) -> None`` raising ``AssertionError`` with a message on mismatch;
+        defaults to the task's.
+    """
+
+    args: tuple = ()
+    kwargs: dict = field(default_factory=dict)
+    expected: Any = None
+    label: str = ""
+    hint: str | None = None
+    compare: Callable[[Any, Any], None] | None = None
+
+
+@dataclass
+class Task:
+    """A graded task: one function that the student writes.
+
+    Parameters
+    ----------
+    id : str
+        ``"NN.name"``, e.g. ``"04.bind_pose_matrices"``; NN is the chapter.
+    function : str
+        The name the student's function has in the notebook, e.g. ``"bind_pose_matrices"``.
+    points : float
+        Awarded when every case, visible and hidden, passes.
+    visible : callable
+        ``visible(rng) -> list[Case]``, the cases the check cell runs and shows.
+    hidden : callable
+        ``hidden(rng) -> list[Case]``, further cases only the grader runs.
+    references : sequence of str
+        Dotted names of coursekit's own implementations of this task, e.g.
+        ``("coursekit.hierarchy.bind_pose_matrices", "coursekit.hierarchy.HierarchyPoseSet")``. While the
+        task's cases run in the grader they are unreachable: a student function that calls one gets
+        status ``forbidden``.
+    hint : str
+        Shown when a case fails.
+    atol, rtol : float
+        Tolerances of the default numeric comparison.
+    seed : int
+        Seed of the ``numpy.random.default_rng`` passed to ``visible`` and ``hidden``.
+    """
+
+    id: str
+    function: str
+    points: float
+    visible: Callable[[np.random.Generator], Sequence[Case]]
+    hidden: Callable[[np.random.Generator], Sequence[Case]] = lambda rng: []
+    references: Sequence[str] = ()
+    hint: str = ""
+    atol: float = 1e-8
+    rtol: float = 1e-6
+    seed: int = 0
+    title: str = ""
+
+    def visible_cases(self) -> list[Case]:
+        return list(self.visible(np.random.default_rng(self.seed)))
+
+    def hidden_cases(self) -> list[Case]:
+        return list(self.hidden(np.random.default_rng(self.seed + 1_000_003)))

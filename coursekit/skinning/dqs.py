@@ -1,0 +1,3 @@
+"""Dual quaternion skinning (chapter 09)."""
+
+__all__: list[str] = []

@@ -1,0 +1,778 @@
+r"""Batched rotations and rigid transforms: quaternions, dual quaternions and 4x4 matrices.
+
+This is the fast path that the rest of coursekit calls. Every function is batched over leading axes:
+quaternions are ``(..., 4)``, dual quaternions ``(..., 8)``, matrices ``(..., 4, 4)`` or
+``(..., 3, 3)``, points ``(..., 3)``.
+
+Conventions
+-----------
+- Column vectors, :math:`v' = M v`; 4x4 homogeneous float64 matrices.
+- Quaternions are scalar first, :math:`q = (w, x, y, z)`, Hamilton product, active rotations:
+  :math:`v' = q\,v\,q^*`.
+- A local transform is :math:`M = T\,R\,S`: scale first, then rotate, then translate.
+- Dual quaternions are 8 floats, the real part :math:`q` then the dual part :math:`r`, each
+  :math:`(w, x, y, z)`, with :math:`r = \tfrac12 t\,q` for the translation :math:`t` as a pure
+  quaternion, as on the slides; back with :math:`t = 2\,r\,q^*`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import DualQuaternionError, MatrixError, QuaternionError, ShapeError
+
+__all__ = [
+    "quat_identity",
+    "quat_normalize",
+    "quat_from_axis_angle",
+    "quat_to_axis_angle",
+    "quat_from_euler",
+    "quat_multiply",
+    "quat_conjugate",
+    "quat_inverse",
+    "quat_rotate",
+    "quat_to_matrix",
+    "quat_from_matrix",
+    "quat_angle",
+    "quat_slerp",
+    "trs_to_matrix",
+    "matrix_to_trs",
+    "rigid_inverse",
+    "transform_points",
+    "dq_identity",
+    "dq_from_rotation_translation",
+    "dq_to_rotation_translation",
+    "dq_from_matrix",
+    "dq_to_matrix",
+    "dq_multiply",
+    "dq_conjugate",
+    "dq_quaternion_conjugate",
+    "dq_dual_conjugate",
+    "dq_combined_conjugate",
+    "dq_normalize",
+    "dq_transform_points",
+    "dq_is_unit",
+]
+
+_EPS = 1e-12
+
+
+def _array(x, name: str, last: tuple[int, ...]) -> np.ndarray:
+    """Return ``x`` as a float64 array whose trailing shape is ``last``, finite everywhere."""
+    a = np.asarray(x, dtype=np.float64)
+    if a.ndim < len(last) or a.shape[a.ndim - len(last):] != last:
+        want = "(..., " + ", ".join(str(d) for d in last) + ")"
+        raise ShapeError(f"{name}: expected shape {want}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        bad = np.argwhere(~np.isfinite(a))[0]
+        raise ShapeError(f"{name}: contains NaN or infinity at index {tuple(int(i) for i in bad)}")
+    return a
+
+
+def _first_bad(mask: np.ndarray) -> str:
+    idx = np.argwhere(mask)[0]
+    return str(tuple(int(i) for i in idx)) if idx.size else "()"
+
+
+# --------------------------------------------------------------------------------------------------
+# Quaternions
+# --------------------------------------------------------------------------------------------------
+
+
+def quat_identity(shape: tuple[int, ...] | int = ()) -> np.ndarray:
+    """Identity quaternions ``(1, 0, 0, 0)``.
+
+    Parameters
+    ----------
+    shape : int or tuple of int
+        Leading shape of the batch.
+
+    Returns
+    -------
+    q : (*shape, 4) float
+    """
+    shape = (shape,) if isinstance(shape, (int, np.integer)) else tuple(shape)
+    q = np.zeros(shape + (4,))
+    q[..., 0] = 1.0
+    return q
+
+
+def quat_normalize(q, name: str = "q") -> np.ndarray:
+    r"""Unit quaternions :math:`q / \lVert q \rVert`.
+
+    Parameters
+    ----------
+    q : (..., 4) float
+        Quaternions ``(w, x, y, z)``; none may be zero or NaN.
+    name : str
+        Used in error messages.
+
+    Returns
+    -------
+    q : (..., 4) float
+        Unit quaternions.
+
+    Raises
+    ------
+    QuaternionError
+        If a quaternion has zero length (it encodes no rotation), naming its index.
+    ShapeError
+        If the shape is not ``(..., 4)`` or a component is NaN.
+    """
+    try:
+        q = _array(q, name, (4,))
+    except ShapeError as e:
+        raise QuaternionError(str(e) + " (a rotation needs 4 finite numbers w, x, y, z)") from None
+    n = np.linalg.norm(q, axis=-1, keepdims=True)
+    zero = n[..., 0] < _EPS
+    if np.any(zero):
+        raise QuaternionError(
+            f"{name}: quaternion at index {_first_bad(zero)} has zero length and encodes no rotation "
+            "(use (1, 0, 0, 0) for 'no rotation')"
+        )
+    return q / n
+
+
+def quat_from_axis_angle(axis, angle) -> np.ndarray:
+    r"""Quaternions rotating by ``angle`` radians about ``axis``.
+
+    .. math:: q = \left(\cos\tfrac{\theta}{2},\ \hat n \sin\tfrac{\theta}{2}\right)
+
+    Parameters
+    ----------
+    axis : (..., 3) float
+        Rotation axes; normalized here, must not be zero.
+    angle : (...) float
+        Angles in radians, right-handed about the axis.
+
+    Returns
+    -------
+    q : (..., 4) float
+        Unit quaternions, batched over the broadcast of ``axis`` and ``angle``.
+    """
+    axis = _array(axis, "axis", (3,))
+    angle = np.asarray(angle, dtype=np.float64)
+    if not np.all(np.isfinite(angle)):
+        raise ShapeError("angle: contains NaN or infinity")
+    n = np.linalg.norm(axis, axis=-1, keepdims=True)
+    if np.any(n < _EPS):
+        raise QuaternionError(f"axis: zero-length axis at index {_first_bad(n[..., 0] < _EPS)}; give a direction")
+    axis = axis / n
+    half = 0.5 * angle[..., None]
+    xyz = axis * np.sin(half)
+    w = np.broadcast_to(np.cos(half), xyz.shape[:-1] + (1,))
+    return np.concatenate([w, xyz], axis=-1)
+
+
+def quat_to_axis_angle(q) -> tuple[np.ndarray, np.ndarray]:
+    r"""Axis and angle of unit quaternions, the slides' :math:`\theta = 2\arccos w`, :math:`\hat n = \vec v/|\vec v|`.
+
+    Parameters
+    ----------
+    q : (..., 4) float
+
+    Returns
+    -------
+    axis : (..., 3) float
+        Unit axes; ``(1, 0, 0)`` where the angle is 0 (any axis would do).
+    angle : (...) float
+        Angles in ``[0, 2 pi]`` radians.
+    """
+    q = quat_normalize(q)
+    v = q[..., 1:]
+    s = np.linalg.norm(v, axis=-1)
+    # atan2 stays accurate near 0 and pi where arccos(w) loses digits.
+    angle = 2.0 * np.arctan2(s, q[..., 0])
+    axis = np.where(s[..., None] > _EPS, v / np.maximum(s, _EPS)[..., None], np.array([1.0, 0.0, 0.0]))
+    return axis, angle
+
+
+_AXES = {"x": np.array([1.0, 0, 0]), "y": np.array([0, 1.0, 0]), "z": np.array([0, 0, 1.0])}
+
+
+def quat_from_euler(angles, order: str = "xyz") -> np.ndarray:
+    r"""Quaternions from three Euler angles.
+
+    The convention is scipy's: a lower-case ``order`` is *extrinsic* (rotate about the fixed axes
+    in that order), upper case is *intrinsic* (about the moving axes). For ``order="xyz"``,
+
+    .. math:: q = q_z(\gamma)\, q_y(\beta)\, q_x(\alpha), \qquad R = R_z R_y R_x
+
+    so the x rotation is applied first.
+
+    Parameters
+    ----------
+    angles : (..., 3) float
+        Angles in radians, one for each letter of ``order``.
+    order : str
+        Three letters from ``xyz`` (all lower or all upper case), e.g. ``"xyz"``, ``"zyx"``, ``"XYZ"``.
+
+    Returns
+    -------
+    q : (..., 4) float
+    """
+    angles = _array(angles, "angles", (3,))
+    if (
+        not isinstance(order, str)
+        or len(order) != 3
+        or not (order.islower() or order.isupper())
+        or any(c not in "xyz" for c in order.lower())
+    ):
+        raise ShapeError(f"order: {order!r} is not three of 'xyz' in one case (e.g. 'xyz' extrinsic or 'XYZ' intrinsic)")
+    qs = [quat_from_axis_angle(_AXES[c], angles[..., i]) for i, c in enumerate(order.lower())]
+    if order.islower():  # extrinsic: later rotations multiply on the left
+        return quat_multiply(qs[2], quat_multiply(qs[1], qs[0]))
+    return quat_multiply(qs[0], quat_multiply(qs[1], qs[2]))
+
+
+def quat_multiply(a, b) -> np.ndarray:
+    r"""Hamilton products :math:`a\,b` (apply ``b`` first, then ``a``).
+
+    .. math:: ab = (a_w b_w - \vec a\cdot\vec b,\ a_w\vec b + b_w\vec a + \vec a\times\vec b)
+
+    Parameters
+    ----------
+    a, b : (..., 4) float
+        Broadcast against each other.
+
+    Returns
+    -------
+    ab : (..., 4) float
+    """
+    a = _array(a, "a", (4,))
+    b = _array(b, "b", (4,))
+    aw, ax, ay, az = np.moveaxis(a, -1, 0)
+    bw, bx, by, bz = np.moveaxis(b, -1, 0)
+    return np.stack(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ],
+        axis=-1,
+    )
+
+
+def quat_conjugate(q) -> np.ndarray:
+    r"""Conjugates :math:`q^* = (w, -x, -y, -z)`; the inverse rotation for unit quaternions.
+
+    Parameters
+    ----------
+    q : (..., 4) float
+
+    Returns
+    -------
+    q_conj : (..., 4) float
+    """
+    q = _array(q, "q", (4,))
+    return q * np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def quat_inverse(q) -> np.ndarray:
+    r"""Inverses :math:`q^{-1} = q^* / \lVert q\rVert^2`.
+
+    Parameters
+    ----------
+    q : (..., 4) float
+        Nonzero quaternions.
+
+    Returns
+    -------
+    q_inv : (..., 4) float
+    """
+    q = _array(q, "q", (4,))
+    n2 = np.sum(q * q, axis=-1, keepdims=True)
+    if np.any(n2 < _EPS**2):
+        raise QuaternionError(f"q: quaternion at index {_first_bad(n2[..., 0] < _EPS**2)} is zero and has no inverse")
+    return quat_conjugate(q) / n2
+
+
+def quat_rotate(q, v) -> np.ndarray:
+    r"""Rotate vectors by unit quaternions, :math:`v' = q\,v\,q^*`.
+
+    Uses the expansion :math:`v' = v + 2w(\vec u\times v) + 2\vec u\times(\vec u\times v)` with
+    :math:`q = (w, \vec u)`, which is cheaper than two Hamilton products.
+
+    Parameters
+    ----------
+    q : (..., 4) float
+        Unit quaternions (normalized here).
+    v : (..., 3) float
+        Vectors, broadcast against ``q``.
+
+    Returns
+    -------
+    v_rot : (..., 3) float
+    """
+    q = quat_normalize(q)
+    v = _array(v, "v", (3,))
+    w = q[..., :1]
+    u = q[..., 1:]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+def quat_to_matrix(q) -> np.ndarray:
+    """Rotation matrices of unit quaternions.
+
+    Parameters
+    ----------
+    q : (..., 4) float
+        Quaternions ``(w, x, y, z)``; normalized here.
+
+    Returns
+    -------
+    R : (..., 3, 3) float
+        Proper rotation matrices acting on column vectors.
+    """
+    q = quat_normalize(q)
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    xx, yy, zz = x * x, y * y, z * z
+    xy, xz, yz = x * y, x * z, y * z
+    wx, wy, wz = w * x, w * y, w * z
+    m = np.stack(
+        [
+            1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy),
+            2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx),
+            2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy),
+        ],
+        axis=-1,
+    )
+    return m.reshape(q.shape[:-1] + (3, 3))
+
+
+def quat_from_matrix(m) -> np.ndarray:
+    r"""Unit quaternions of rotation matrices, robust for every angle including 180 degrees.
+
+    Shepperd's method: of the four candidates :math:`4w^2 = 1 + \operatorname{tr}R`,
+    :math:`4x^2 = 1 + R_{00} - R_{11} - R_{22}`, ..., take the largest, so the division is never by a
+    small number. The result has :math:`w \ge 0`.
+
+    Parameters
+    ----------
+    m : (..., 3, 3) or (..., 4, 4) float
+        Rotation matrices (the upper-left 3x3 block of a 4x4 is used). They should be orthonormal
+        with determinant +1; small deviations are absorbed.
+
+    Returns
+    -------
+    q : (..., 4) float
+    """
+    m = np.asarray(m, dtype=np.float64)
+    if m.ndim >= 2 and m.shape[-2:] == (4, 4):
+        m = m[..., :3, :3]
+    m = _array(m, "m", (3, 3))
+    r00, r11, r22 = m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]
+    cand = np.stack([1 + r00 + r11 + r22, 1 + r00 - r11 - r22, 1 - r00 + r11 - r22, 1 - r00 - r11 + r22], axis=-1)
+    k = np.argmax(cand, axis=-1)
+    s = 2.0 * np.sqrt(np.maximum(np.take_along_axis(cand, k[..., None], axis=-1)[..., 0], _EPS))
+    d21 = m[..., 2, 1] - m[..., 1, 2]
+    d02 = m[..., 0, 2] - m[..., 2, 0]
+    d10 = m[..., 1, 0] - m[..., 0, 1]
+    s21 = m[..., 2, 1] + m[..., 1, 2]
+    s02 = m[..., 0, 2] + m[..., 2, 0]
+    s10 = m[..., 1, 0] + m[..., 0, 1]
+    q0 = np.stack([s / 4, d21 / s, d02 / s, d10 / s], axis=-1)
+    q1 = np.stack([d21 / s, s / 4, s10 / s, s02 / s], axis=-1)
+    q2 = np.stack([d02 / s, s10 / s, s / 4, s21 / s], axis=-1)
+    q3 = np.stack([d10 / s, s02 / s, s21 / s, s / 4], axis=-1)
+    q = np.choose(k[..., None], [q0, q1, q2, q3])
+    q = np.where(q[..., :1] < 0, -q, q)
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def quat_angle(a, b) -> np.ndarray:
+    r"""Rotation angle between unit quaternions, :math:`2\arccos|a\cdot b|` in ``[0, pi]`` radians.
+
+    Parameters
+    ----------
+    a, b : (..., 4) float
+
+    Returns
+    -------
+    angle : (...) float
+    """
+    a = quat_normalize(a, "a")
+    b = quat_normalize(b, "b")
+    d = np.abs(np.sum(a * b, axis=-1))
+    return 2.0 * np.arccos(np.clip(d, 0.0, 1.0))
+
+
+def quat_slerp(a, b, t, shortest: bool = True) -> np.ndarray:
+    r"""Spherical linear interpolation, constant angular speed from ``a`` (t=0) to ``b`` (t=1).
+
+    .. math:: \operatorname{slerp}(a, b, t) = \frac{\sin((1-t)\Omega)}{\sin\Omega}a + \frac{\sin(t\Omega)}{\sin\Omega}b,
+              \qquad \cos\Omega = a\cdot b
+
+    With ``shortest=True`` (the default) ``b`` is negated when :math:`a\cdot b < 0`, since ``b`` and
+    ``-b`` are the same rotation and the path through ``-b`` is the shorter one. Near
+    :math:`\Omega = 0` it falls back to a normalized lerp.
+
+    Parameters
+    ----------
+    a, b : (..., 4) float
+        Unit quaternions (normalized here).
+    t : (...) float
+        Interpolation parameters, broadcast against ``a`` and ``b``; values outside [0, 1] extrapolate.
+    shortest : bool
+        Take the shorter of the two arcs.
+
+    Returns
+    -------
+    q : (..., 4) float
+        Unit quaternions.
+    """
+    a = quat_normalize(a, "a")
+    b = quat_normalize(b, "b")
+    t = np.asarray(t, dtype=np.float64)[..., None]
+    if not np.all(np.isfinite(t)):
+        raise ShapeError("t: contains NaN or infinity")
+    d = np.sum(a * b, axis=-1, keepdims=True)
+    if shortest:
+        b = np.where(d < 0, -b, b)
+        d = np.abs(d)
+    d = np.clip(d, -1.0, 1.0)
+    omega = np.arccos(d)
+    so = np.sin(omega)
+    small = so < 1e-9
+    so_safe = np.where(small, 1.0, so)
+    wa = np.where(small, 1.0 - t, np.sin((1.0 - t) * omega) / so_safe)
+    wb = np.where(small, t, np.sin(t * omega) / so_safe)
+    q = wa * a + wb * b
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+# --------------------------------------------------------------------------------------------------
+# 4x4 matrices
+# --------------------------------------------------------------------------------------------------
+
+
+def trs_to_matrix(translation=None, rotation=None, scale=None) -> np.ndarray:
+    r"""Homogeneous matrices :math:`M = T\,R\,S` from translations, quaternions and scales.
+
+    .. math:: M = \begin{pmatrix} R\,\operatorname{diag}(s) & t \\ 0 & 1 \end{pmatrix}
+
+    Parameters
+    ----------
+    translation : (..., 3) float, optional
+        Defaults to zero.
+    rotation : (..., 4) float, optional
+        Quaternions ``(w, x, y, z)``, normalized here; defaults to the identity.
+    scale : (..., 3) float or (...) float, optional
+        Per-axis scale, or one uniform scale; defaults to 1.
+
+    Returns
+    -------
+    M : (..., 4, 4) float
+        Batched over the broadcast of the three inputs.
+    """
+    t = np.zeros(3) if translation is None else _array(translation, "translation", (3,))
+    q = quat_identity() if rotation is None else quat_normalize(rotation, "rotation")
+    if scale is None:
+        s = np.ones(3)
+    else:
+        s = np.asarray(scale, dtype=np.float64)
+        if s.ndim == 0 or s.shape[-1] != 3:
+            s = np.repeat(s[..., None], 3, axis=-1)
+        s = _array(s, "scale", (3,))
+    batch = np.broadcast_shapes(t.shape[:-1], q.shape[:-1], s.shape[:-1])
+    m = np.zeros(batch + (4, 4))
+    m[..., :3, :3] = quat_to_matrix(q) * s[..., None, :]
+    m[..., :3, 3] = t
+    m[..., 3, 3] = 1.0
+    return m
+
+
+def matrix_to_trs(m) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    r"""Translation, rotation and scale of affine matrices :math:`M = T R S` without shear.
+
+    The scale of each axis is the length of the matching column of the 3x3 block. A matrix with a
+    negative determinant (a mirror) gets a negative x scale, so that ``R`` stays a proper rotation and
+    ``trs_to_matrix(*matrix_to_trs(m))`` gives ``m`` back.
+
+    Parameters
+    ----------
+    m : (..., 4, 4) float
+        Affine matrices whose last row is ``(0, 0, 0, 1)``.
+
+    Returns
+    -------
+    translation : (..., 3) float
+    rotation : (..., 4) float
+        Unit quaternions with ``w >= 0``.
+    scale : (..., 3) float
+
+    Raises
+    ------
+    MatrixError
+        If a matrix has a zero scale (no rotation can be recovered).
+    """
+    m = _array(m, "m", (4, 4))
+    a = m[..., :3, :3]
+    s = np.linalg.norm(a, axis=-2)
+    if np.any(s < _EPS):
+        raise MatrixError(f"m: matrix at index {_first_bad(np.any(s < _EPS, axis=-1))} has a zero scale; no rotation to recover")
+    det = np.linalg.det(a)
+    s = np.where((det < 0)[..., None] & (np.arange(3) == 0), -s, s)
+    r = a / s[..., None, :]
+    return m[..., :3, 3].copy(), quat_from_matrix(r), s
+
+
+def rigid_inverse(m) -> np.ndarray:
+    r"""Inverses of rigid transforms, cheaply: :math:`\begin{pmatrix}R & t\\0&1\end{pmatrix}^{-1} = \begin{pmatrix}R^T & -R^T t\\0&1\end{pmatrix}`.
+
+    Parameters
+    ----------
+    m : (..., 4, 4) float
+        Rotation plus translation only; for scaled matrices use ``numpy.linalg.inv``.
+
+    Returns
+    -------
+    m_inv : (..., 4, 4) float
+    """
+    m = _array(m, "m", (4, 4))
+    r = m[..., :3, :3]
+    rt = np.swapaxes(r, -1, -2)
+    out = np.zeros_like(m)
+    out[..., :3, :3] = rt
+    out[..., :3, 3] = -np.einsum("...ij,...j->...i", rt, m[..., :3, 3])
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def transform_points(m, p) -> np.ndarray:
+    """Apply homogeneous matrices to points, :math:`p' = M p` with :math:`w = 1`.
+
+    Parameters
+    ----------
+    m : (..., 4, 4) float
+    p : (..., 3) float
+        Broadcast against ``m``'s batch.
+
+    Returns
+    -------
+    p_new : (..., 3) float
+    """
+    m = _array(m, "m", (4, 4))
+    p = _array(p, "p", (3,))
+    return np.einsum("...ij,...j->...i", m[..., :3, :3], p) + m[..., :3, 3]
+
+
+# --------------------------------------------------------------------------------------------------
+# Dual quaternions: (..., 8) = real (w, x, y, z), then dual (w, x, y, z)
+# --------------------------------------------------------------------------------------------------
+
+
+def dq_identity(shape: tuple[int, ...] | int = ()) -> np.ndarray:
+    """Identity dual quaternions ``(1, 0, 0, 0, 0, 0, 0, 0)``.
+
+    Returns
+    -------
+    dq : (*shape, 8) float
+    """
+    shape = (shape,) if isinstance(shape, (int, np.integer)) else tuple(shape)
+    dq = np.zeros(shape + (8,))
+    dq[..., 0] = 1.0
+    return dq
+
+
+def _pure(t: np.ndarray) -> np.ndarray:
+    return np.concatenate([np.zeros(t.shape[:-1] + (1,)), t], axis=-1)
+
+
+def dq_from_rotation_translation(rotation, translation) -> np.ndarray:
+    r"""Unit dual quaternions :math:`\hat Q = \hat q + \varepsilon r` with :math:`r = \tfrac12 t\,\hat q`.
+
+    The transform rotates first, then translates: :math:`v' = R v + t`.
+
+    Parameters
+    ----------
+    rotation : (..., 4) float
+        Quaternions ``(w, x, y, z)``, normalized here.
+    translation : (..., 3) float
+
+    Returns
+    -------
+    dq : (..., 8) float
+    """
+    q = quat_normalize(rotation, "rotation")
+    t = _array(translation, "translation", (3,))
+    batch = np.broadcast_shapes(q.shape[:-1], t.shape[:-1])
+    q = np.broadcast_to(q, batch + (4,))
+    t = np.broadcast_to(t, batch + (3,))
+    r = 0.5 * quat_multiply(_pure(t), q)
+    return np.concatenate([q, r], axis=-1)
+
+
+def dq_to_rotation_translation(dq) -> tuple[np.ndarray, np.ndarray]:
+    r"""Rotation and translation of unit dual quaternions, :math:`t = 2\,r\,\hat q^*`.
+
+    Parameters
+    ----------
+    dq : (..., 8) float
+        Unit dual quaternions (normalized here).
+
+    Returns
+    -------
+    rotation : (..., 4) float
+    translation : (..., 3) float
+    """
+    dq = dq_normalize(dq)
+    q, r = dq[..., :4], dq[..., 4:]
+    t = 2.0 * quat_multiply(r, quat_conjugate(q))
+    return q, t[..., 1:]
+
+
+def dq_from_matrix(m) -> np.ndarray:
+    """Unit dual quaternions of rigid 4x4 matrices.
+
+    Parameters
+    ----------
+    m : (..., 4, 4) float
+        Rotation plus translation. Scale or shear cannot be encoded in a dual quaternion; only the
+        rotation nearest the 3x3 block is kept.
+
+    Returns
+    -------
+    dq : (..., 8) float
+        With ``w >= 0`` in the real part.
+    """
+    m = _array(m, "m", (4, 4))
+    return dq_from_rotation_translation(quat_from_matrix(m[..., :3, :3]), m[..., :3, 3])
+
+
+def dq_to_matrix(dq) -> np.ndarray:
+    """Rigid 4x4 matrices of unit dual quaternions.
+
+    Parameters
+    ----------
+    dq : (..., 8) float
+        Normalized here.
+
+    Returns
+    -------
+    m : (..., 4, 4) float
+    """
+    q, t = dq_to_rotation_translation(dq)
+    return trs_to_matrix(t, q)
+
+
+def dq_multiply(a, b) -> np.ndarray:
+    r"""Dual quaternion products :math:`(a_q + \varepsilon a_r)(b_q + \varepsilon b_r) = a_q b_q + \varepsilon(a_q b_r + a_r b_q)`.
+
+    The product applies ``b`` first, then ``a``, as with matrices.
+
+    Parameters
+    ----------
+    a, b : (..., 8) float
+
+    Returns
+    -------
+    ab : (..., 8) float
+    """
+    a = _array(a, "a", (8,))
+    b = _array(b, "b", (8,))
+    aq, ar = a[..., :4], a[..., 4:]
+    bq, br = b[..., :4], b[..., 4:]
+    return np.concatenate([quat_multiply(aq, bq), quat_multiply(aq, br) + quat_multiply(ar, bq)], axis=-1)
+
+
+def dq_quaternion_conjugate(dq) -> np.ndarray:
+    r"""Quaternion conjugate of both parts, :math:`\hat Q^* = q^* + \varepsilon r^*`; the inverse of a unit dual quaternion."""
+    dq = _array(dq, "dq", (8,))
+    return dq * np.array([1.0, -1, -1, -1, 1, -1, -1, -1])
+
+
+def dq_dual_conjugate(dq) -> np.ndarray:
+    r"""Dual-number conjugate, :math:`\bar Q = q - \varepsilon r`."""
+    dq = _array(dq, "dq", (8,))
+    return dq * np.array([1.0, 1, 1, 1, -1, -1, -1, -1])
+
+
+def dq_combined_conjugate(dq) -> np.ndarray:
+    r"""Both conjugates at once, :math:`\bar Q^* = q^* - \varepsilon r^*`; maps a point :math:`1 + \varepsilon p` via :math:`Q\,P\,\bar Q^*`."""
+    dq = _array(dq, "dq", (8,))
+    return dq * np.array([1.0, -1, -1, -1, -1, 1, 1, 1])
+
+
+dq_conjugate = dq_quaternion_conjugate
+
+
+def dq_is_unit(dq, atol: float = 1e-6) -> np.ndarray:
+    r"""Whether dual quaternions are unit: :math:`\lVert q\rVert = 1` and :math:`q\cdot r = 0`.
+
+    Returns
+    -------
+    unit : (...) bool
+    """
+    dq = _array(dq, "dq", (8,))
+    q, r = dq[..., :4], dq[..., 4:]
+    return (np.abs(np.linalg.norm(q, axis=-1) - 1.0) <= atol) & (np.abs(np.sum(q * r, axis=-1)) <= atol)
+
+
+def dq_normalize(dq) -> np.ndarray:
+    r"""Unit dual quaternions: divide by the real part's norm, then remove the dual part's component along the real part.
+
+    .. math:: q' = q/\lVert q\rVert,\qquad r' = r/\lVert q\rVert - (q'\cdot r/\lVert q\rVert)\,q'
+
+    The second step enforces :math:`q'\cdot r' = 0`, so the result is an exact rigid transform even when
+    the input is a weighted blend.
+
+    Parameters
+    ----------
+    dq : (..., 8) float
+        Dual quaternions with nonzero real part.
+
+    Returns
+    -------
+    dq : (..., 8) float
+
+    Raises
+    ------
+    DualQuaternionError
+        If a real part is zero (a blend whose influences cancel exactly), naming its index.
+    """
+    try:
+        dq = _array(dq, "dq", (8,))
+    except ShapeError as e:
+        raise DualQuaternionError(str(e)) from None
+    q, r = dq[..., :4], dq[..., 4:]
+    n = np.linalg.norm(q, axis=-1, keepdims=True)
+    if np.any(n < _EPS):
+        raise DualQuaternionError(
+            f"dq: dual quaternion at index {_first_bad(n[..., 0] < _EPS)} has a zero real part and encodes no "
+            "transform (the identity is (1, 0, 0, 0, 0, 0, 0, 0))"
+        )
+    q = q / n
+    r = r / n
+    r = r - np.sum(q * r, axis=-1, keepdims=True) * q
+    return np.concatenate([q, r], axis=-1)
+
+
+def dq_transform_points(dq, p) -> np.ndarray:
+    r"""Transform points by unit dual quaternions: :math:`p' = R(q)\,p + t`, :math:`t = 2\,r\,q^*`.
+
+    Expanded as in Kavan et al. (2007), Algorithm 1, without building a matrix:
+    :math:`p' = p + 2\vec q\times(\vec q\times p + w p) + 2(w\vec r - r_w\vec q + \vec q\times\vec r)`.
+
+    Parameters
+    ----------
+    dq : (..., 8) float
+        Unit dual quaternions; they are not re-normalized, call :func:`dq_normalize` first for blends.
+    p : (..., 3) float
+        Points, broadcast against ``dq``.
+
+    Returns
+    -------
+    p_new : (..., 3) float
+    """
+    dq = _array(dq, "dq", (8,))
+    p = _array(p, "p", (3,))
+    w = dq[..., 0:1]
+    v = dq[..., 1:4]
+    rw = dq[..., 4:5]
+    rv = dq[..., 5:8]
+    rotated = p + 2.0 * np.cross(v, np.cross(v, p) + w * p)
+    trans = 2.0 * (w * rv - rw * v + np.cross(v, rv))
+    return rotated + trans

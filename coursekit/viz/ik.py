@@ -1,0 +1,3 @@
+"""Figures of IK chains, iterations and paths (chapter 07)."""
+
+__all__: list[str] = []

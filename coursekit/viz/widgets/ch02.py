@@ -1,0 +1,3 @@
+"""Interactive app of chapter 02."""
+
+__all__: list[str] = []

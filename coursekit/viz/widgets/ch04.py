@@ -1,0 +1,3 @@
+"""Interactive app of chapter 04."""
+
+__all__: list[str] = []
