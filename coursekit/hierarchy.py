@@ -452,8 +452,11 @@ def bind_pose_matrices(hierarchy: Hierarchy, base_pose: Pose) -> np.ndarray:
             "so its world matrix is singular and has no inverse; give the base pose a nonzero scale"
         )
     world = forward_kinematics(hierarchy, base_pose.matrices())
-    det = np.linalg.det(world[:, :3, :3])
-    bad = np.abs(det) < 1e-12
+    a = world[:, :3, :3]
+    det = np.linalg.det(a)
+    # Relative test (Hadamard: |det| <= product of the column lengths), so that small but valid scales
+    # (a model in millimetres) are not mistaken for singular ones.
+    bad = ~(np.abs(det) > 1e-12 * np.prod(np.linalg.norm(a, axis=1), axis=-1))
     if np.any(bad):
         node = int(np.flatnonzero(bad)[0])
         raise PoseError(

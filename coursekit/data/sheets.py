@@ -1,3 +1,480 @@
-"""Built-in procedural sprite sheets and cut-out characters (chapters 01, 02)."""
+"""Sprite sheets and cut-out characters for chapters 01 and 02.
 
-__all__: list[str] = []
+Built in (drawn by coursekit with PIL and numpy, no files needed):
+
+- :func:`numbered_sheet`: each cell shows its frame number, its (column, row) and an arrow pointing
+  to the top of the image, so that a wrong UV offset or a flipped v is visible at a glance;
+- :func:`walk_cycle_sheet`: a stick figure walking, one pose per cell;
+- :func:`puppet`: a cut-out character (a :class:`coursekit.cutout.CutoutRig`) whose head blinks,
+  whose hands open and close and whose chest light pulses while its skeleton walks through 4 key
+  poses on a loop.
+
+Optional real sheets (CC0) and the gBot cut-out (MIT), read with :func:`load_sheet` and
+:func:`load_gbot`: from the folder named by ``COURSEKIT_DATA_DIR`` (laid out like the course's
+``shared/data``) when set, else downloaded once from a commit-pinned address and checked against its
+sha256. Every loaded asset carries its attribution; show it with the figure.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..cutout import CutoutRig, SpritePart, read_godot_scene, GodotScene
+from ..errors import DataError
+from ..hierarchy import Hierarchy
+from ..sprites import SpriteSheet
+
+__all__ = [
+    "SheetAsset",
+    "numbered_sheet",
+    "walk_cycle_sheet",
+    "puppet",
+    "SHEETS",
+    "sheet_names",
+    "load_sheet",
+    "GBOT",
+    "load_gbot",
+]
+
+
+@dataclass
+class SheetAsset:
+    """A sprite sheet image with its layout, named frame sequences and credit.
+
+    Attributes
+    ----------
+    name : str
+    image : (H, W, 4) uint8
+        RGBA, row 0 at the top.
+    sheet : SpriteSheet
+    sequences : dict of str to list of int
+        Named frame sequences, e.g. ``{"walk": [36, ..., 43]}``.
+    attribution, license : str
+        Empty for coursekit's own drawings.
+    source : str
+        Where the image was read from ("" when drawn by coursekit).
+    """
+
+    name: str
+    image: np.ndarray
+    sheet: SpriteSheet
+    sequences: dict = field(default_factory=dict)
+    attribution: str = ""
+    license: str = ""
+    source: str = ""
+
+    @property
+    def credit(self) -> str:
+        """One line to show with the figure."""
+        if not self.attribution:
+            return f"{self.name}: drawn by coursekit"
+        return f"{self.name}: {self.attribution} ({self.license})"
+
+    def __repr__(self) -> str:
+        return f"SheetAsset({self.name!r}, {self.sheet!r}, sequences={list(self.sequences)}, credit={self.credit!r})"
+
+
+# --------------------------------------------------------------------------------------------------
+# Drawn by coursekit
+# --------------------------------------------------------------------------------------------------
+
+
+def _font(size: int):
+    from PIL import ImageFont
+
+    try:
+        return ImageFont.load_default(size=size)
+    except TypeError:  # Pillow < 10.1 has one bitmap size only
+        return ImageFont.load_default()
+
+
+def _hue(i: int, n: int, s: float = 0.45, v: float = 0.95) -> tuple[int, int, int]:
+    import colorsys
+
+    r, g, b = colorsys.hsv_to_rgb((i / max(n, 1)) % 1.0, s, v)
+    return int(255 * r), int(255 * g), int(255 * b)
+
+
+def numbered_sheet(columns: int = 4, rows: int = 4, cell=(64, 64), count: int | None = None) -> SheetAsset:
+    """A sheet whose cells show their frame number, ``(column, row)`` and an arrow to the image's top.
+
+    Parameters
+    ----------
+    columns, rows : int
+    cell : (2,) int
+        Cell width and height in pixels.
+    count : int, optional
+        Frames drawn (the rest of the cells stay empty); defaults to all cells.
+
+    Returns
+    -------
+    SheetAsset
+    """
+    from PIL import Image, ImageDraw
+
+    sheet = SpriteSheet(columns, rows, count=count, cell_size=cell, name="numbered")
+    w, h = (int(c) for c in cell)
+    im = Image.new("RGBA", (w * sheet.columns, h * sheet.rows), (0, 0, 0, 0))
+    d = ImageDraw.Draw(im)
+    big, small = _font(max(10, int(0.45 * min(w, h)))), _font(max(8, int(0.16 * min(w, h))))
+    for i in range(sheet.count):
+        c, r = sheet.cell(i)
+        x0, y0 = c * w, r * h
+        d.rectangle([x0, y0, x0 + w - 1, y0 + h - 1], fill=_hue(i, sheet.count) + (255,), outline=(40, 40, 40, 255), width=2)
+        d.text((x0 + w / 2, y0 + h / 2), str(i), fill=(20, 20, 20, 255), font=big, anchor="mm")
+        d.text((x0 + w - 4, y0 + h - 3), f"{c},{r}", fill=(20, 20, 20, 255), font=small, anchor="rd")
+        # an arrow pointing to the top of the image: upside-down cells show at once
+        ax, ay = x0 + 0.16 * w, y0 + 0.12 * h
+        d.polygon([(ax, ay), (ax - 0.08 * w, ay + 0.14 * h), (ax + 0.08 * w, ay + 0.14 * h)], fill=(20, 20, 20, 255))
+        d.line([(ax, ay + 0.1 * h), (ax, ay + 0.3 * h)], fill=(20, 20, 20, 255), width=max(1, w // 32))
+    return SheetAsset("numbered", np.asarray(im), sheet, {"all": list(range(sheet.count))})
+
+
+def _stick_pose(phase: float) -> dict:
+    """Joint angles (radians) of a simple walk at ``phase`` in [0, 2 pi)."""
+    return {
+        "thigh_f": 0.45 * math.sin(phase),
+        "thigh_b": -0.45 * math.sin(phase),
+        "knee_f": -0.6 * max(0.0, math.sin(phase + 1.6)),
+        "knee_b": -0.6 * max(0.0, math.sin(phase + 1.6 + math.pi)),
+        "arm_f": -0.4 * math.sin(phase),
+        "arm_b": 0.4 * math.sin(phase),
+        "bob": 2.0 * abs(math.cos(phase)),
+    }
+
+
+def walk_cycle_sheet(frames: int = 8, columns: int = 4, cell=(64, 96)) -> SheetAsset:
+    """A stick figure walking to the right, one of ``frames`` evenly spaced poses per cell.
+
+    The frame number is printed in a corner of each cell, so that the sheet's order stays visible.
+
+    Returns
+    -------
+    SheetAsset
+        With the sequence ``"walk"`` = all frames.
+    """
+    from PIL import Image, ImageDraw
+
+    if int(frames) < 1:
+        raise DataError(f"frames: {frames} is below 1")
+    rows = math.ceil(int(frames) / int(columns))
+    sheet = SpriteSheet(columns, rows, count=frames, cell_size=cell, name="walk cycle")
+    w, h = (int(c) for c in cell)
+    im = Image.new("RGBA", (w * sheet.columns, h * sheet.rows), (0, 0, 0, 0))
+    d = ImageDraw.Draw(im)
+    font = _font(max(8, int(0.14 * min(w, h))))
+    lw = max(2, w // 16)
+    L = 0.2 * h  # limb segment length
+
+    def seg(p, angle, length):
+        # angle 0 points straight down, positive swings forward (to +x)
+        return (p[0] + length * math.sin(angle), p[1] + length * math.cos(angle))
+
+    for i in range(sheet.count):
+        c, r = sheet.cell(i)
+        x0, y0 = c * w, r * h
+        d.rectangle([x0, y0, x0 + w - 1, y0 + h - 1], fill=(245, 245, 240, 255), outline=(180, 180, 180, 255))
+        pose = _stick_pose(2 * math.pi * i / sheet.count)
+        hip = (x0 + w / 2, y0 + 0.52 * h - pose["bob"])
+        neck = (hip[0] + 0.04 * w, hip[1] - 0.26 * h)
+        for side, color in (("b", (120, 120, 160, 255)), ("f", (30, 30, 90, 255))):
+            knee = seg(hip, pose["thigh_" + side], L)
+            foot = seg(knee, pose["thigh_" + side] + pose["knee_" + side], L)
+            d.line([hip, knee, foot], fill=color, width=lw, joint="curve")
+            d.line([foot, (foot[0] + 0.08 * w, foot[1])], fill=color, width=lw)
+            elbow = seg(neck, pose["arm_" + side], 0.75 * L)
+            hand = seg(elbow, pose["arm_" + side] - 0.5, 0.7 * L)
+            d.line([neck, elbow, hand], fill=color, width=lw, joint="curve")
+        d.line([hip, neck], fill=(30, 30, 90, 255), width=lw + 1)
+        rad = 0.08 * h
+        d.ellipse([neck[0] - rad, neck[1] - 2 * rad, neck[0] + rad, neck[1]], fill=(250, 210, 170, 255), outline=(30, 30, 90, 255), width=2)
+        d.text((x0 + 3, y0 + 2), str(i), fill=(200, 40, 40, 255), font=font)
+    return SheetAsset("walk cycle", np.asarray(im), sheet, {"walk": list(range(sheet.count))})
+
+
+# --------------------------------------------------------------------------------------------------
+# The procedural cut-out character
+# --------------------------------------------------------------------------------------------------
+
+_INK = (35, 35, 60, 255)
+
+
+def _sheet_image(columns: int, rows: int, cell, draw_cell) -> tuple[np.ndarray, SpriteSheet]:
+    from PIL import Image, ImageDraw
+
+    sheet = SpriteSheet(columns, rows, cell_size=cell)
+    w, h = (int(c) for c in cell)
+    im = Image.new("RGBA", (w * columns, h * rows), (0, 0, 0, 0))
+    d = ImageDraw.Draw(im)
+    for i in range(sheet.count):
+        c, r = sheet.cell(i)
+        draw_cell(d, i, c * w, r * h, w, h)
+    return np.asarray(im), sheet
+
+
+def _head_cell(d, i, x0, y0, w, h):
+    d.ellipse([x0 + 4, y0 + 4, x0 + w - 5, y0 + h - 5], fill=(250, 214, 170, 255), outline=_INK, width=3)
+    d.pieslice([x0 + 2, y0 + 1, x0 + w - 3, y0 + 0.75 * h], 180, 360, fill=(110, 70, 40, 255), outline=_INK, width=2)
+    open_ = (1.0, 0.45, 0.0, 0.45)[i]  # a blink: open, half, shut, half
+    for ex in (0.38, 0.72):
+        cx, cy = x0 + ex * w, y0 + 0.55 * h
+        ry = max(1.0, 0.09 * h * open_)
+        d.ellipse([cx - 0.06 * w, cy - ry, cx + 0.06 * w, cy + ry], fill=(255, 255, 255, 255) if open_ else _INK, outline=_INK, width=2)
+        if open_:
+            d.ellipse([cx - 0.025 * w + 2, cy - 0.03 * h, cx + 0.025 * w + 2, cy + 0.03 * h], fill=_INK)
+    d.arc([x0 + 0.45 * w, y0 + 0.62 * h, x0 + 0.8 * w, y0 + 0.82 * h], 20, 160, fill=_INK, width=2)
+
+
+def _torso_cell(d, i, x0, y0, w, h):
+    d.rounded_rectangle([x0 + 3, y0 + 3, x0 + w - 4, y0 + h - 4], radius=int(0.2 * w), fill=(60, 110, 200, 255), outline=_INK, width=3)
+    glow = (255, 230, 80, 255) if i == 0 else (255, 120, 40, 255)
+    rad = 0.12 * w if i == 0 else 0.17 * w
+    d.ellipse([x0 + w / 2 - rad, y0 + 0.35 * h - rad, x0 + w / 2 + rad, y0 + 0.35 * h + rad], fill=glow, outline=_INK, width=2)
+    d.rectangle([x0 + 3, y0 + 0.78 * h, x0 + w - 4, y0 + 0.86 * h], fill=(50, 50, 60, 255))
+
+
+def _limb_cell(d, i, x0, y0, w, h):
+    color = [(110, 165, 240, 255), (70, 70, 80, 255), (110, 165, 240, 255), (70, 70, 80, 255)][i]
+    d.rounded_rectangle([x0 + 2, y0 + 2, x0 + w - 3, y0 + h - 3], radius=int(0.45 * w), fill=color, outline=_INK, width=2)
+    if i == 3:  # a shin ending in a boot
+        d.rounded_rectangle([x0 + 1, y0 + 0.78 * h, x0 + w - 2, y0 + h - 2], radius=4, fill=(90, 50, 30, 255), outline=_INK, width=2)
+
+
+def _hand_cell(d, i, x0, y0, w, h):
+    d.rounded_rectangle([x0 + 0.2 * w, y0 + 2, x0 + 0.8 * w, y0 + 0.6 * h], radius=int(0.25 * w), fill=(110, 165, 240, 255), outline=_INK, width=2)
+    skin = (250, 214, 170, 255)
+    if i == 0:  # open hand: fingers spread
+        d.ellipse([x0 + 0.15 * w, y0 + 0.55 * h, x0 + 0.85 * w, y0 + 0.85 * h], fill=skin, outline=_INK, width=2)
+        for fx in (0.22, 0.42, 0.62, 0.8):
+            d.line([(x0 + fx * w, y0 + 0.8 * h), (x0 + (fx + (fx - 0.5) * 0.4) * w, y0 + 0.97 * h)], fill=_INK, width=3)
+    else:  # fist
+        d.ellipse([x0 + 0.2 * w, y0 + 0.58 * h, x0 + 0.8 * w, y0 + 0.86 * h], fill=skin, outline=_INK, width=2)
+        d.line([(x0 + 0.3 * w, y0 + 0.72 * h), (x0 + 0.7 * w, y0 + 0.72 * h)], fill=_INK, width=2)
+
+
+_PUPPET_JOINTS = ["hip", "torso", "head", "arm_back", "hand_back", "arm_front", "hand_front",
+                  "leg_back", "shin_back", "leg_front", "shin_front"]
+_PUPPET_PARENTS = [-1, 0, 1, 1, 3, 1, 5, 0, 7, 0, 9]
+# rest offsets of each joint from its parent (rig units, y up)
+_PUPPET_OFFSETS = [(0, 100), (0, 0), (0, 72), (-4, 64), (0, -34), (4, 64), (0, -34), (-6, -2), (0, -38), (6, -2), (0, -38)]
+
+
+def _puppet_key_poses() -> np.ndarray:
+    """4 key poses of a walk on a loop: contact, down (squash), contact (other side), up (stretch)."""
+    n = len(_PUPPET_JOINTS)
+    keys = np.zeros((4, n, 5))
+    keys[..., 3:] = 1.0
+    keys[:, :, :2] = np.array(_PUPPET_OFFSETS, dtype=np.float64)
+    j = {name: i for i, name in enumerate(_PUPPET_JOINTS)}
+    swing = (0.5, 0.0, -0.5, 0.0)  # front leg forward, passing, back, passing
+    for k in range(4):
+        s = swing[k]
+        keys[k, j["leg_front"], 2], keys[k, j["leg_back"], 2] = s, -s
+        keys[k, j["shin_front"], 2] = -0.15 if k != 1 else -0.7
+        keys[k, j["shin_back"], 2] = -0.15 if k != 3 else -0.7
+        keys[k, j["arm_front"], 2], keys[k, j["arm_back"], 2] = -0.6 * s, 0.6 * s
+        keys[k, j["hand_front"], 2], keys[k, j["hand_back"], 2] = 0.3 + 0.2 * s, 0.3 - 0.2 * s
+        keys[k, j["torso"], 2] = -0.06
+    # translate: the hip bobs (down on the passing pose, up on the other); scale: the torso squashes and stretches
+    keys[1, j["hip"], 1] -= 9.0
+    keys[3, j["hip"], 1] += 5.0
+    keys[1, j["torso"], 3:] = (1.15, 0.84)
+    keys[3, j["torso"], 3:] = (0.94, 1.08)
+    # the head nods by translating on its neck (a rigid rotation cannot do this)
+    keys[1, j["head"], 1] -= 4.0
+    keys[1, j["head"], 0] += 3.0
+    return keys
+
+
+def puppet(interpolation: str = "catmull-rom") -> CutoutRig:
+    """The built-in cut-out character: 11 joints, 4 walk key poses on a loop, 11 sprite parts.
+
+    Animated parts (each with its own keyframe controller): the head (a blink), the torso (a pulsing
+    chest light) and both hands (open, fist, in pingpong). So the rig runs 5 keyframe controllers:
+    4 for the parts and 1 for the skeleton.
+
+    Parameters
+    ----------
+    interpolation : {"catmull-rom", "linear", "step"}
+        How the skeleton goes from key pose to key pose.
+
+    Returns
+    -------
+    CutoutRig
+    """
+    hierarchy = Hierarchy(_PUPPET_JOINTS, _PUPPET_PARENTS)
+    head_img, head_sheet = _sheet_image(4, 1, (64, 64), _head_cell)
+    torso_img, torso_sheet = _sheet_image(2, 1, (48, 80), _torso_cell)
+    limb_img, limb_sheet = _sheet_image(4, 1, (16, 44), _limb_cell)
+    hand_img, hand_sheet = _sheet_image(2, 1, (24, 40), _hand_cell)
+    dark = 0.0
+    parts = [
+        SpritePart("arm_back", "arm_back", limb_img, limb_sheet, [0], size=(14, 38), pivot=(0.5, 0.95), depth=-2),
+        SpritePart("hand_back", "hand_back", hand_img, hand_sheet, [0, 1], [0.4, 0.4], mode="pingpong",
+                   size=(18, 32), pivot=(0.5, 0.92), depth=-2),
+        SpritePart("leg_back", "leg_back", limb_img, limb_sheet, [1], size=(15, 42), pivot=(0.5, 0.95), depth=-1),
+        SpritePart("shin_back", "shin_back", limb_img, limb_sheet, [3], size=(16, 44), pivot=(0.5, 0.92), depth=-1),
+        SpritePart("leg_front", "leg_front", limb_img, limb_sheet, [1], size=(15, 42), pivot=(0.5, 0.95), depth=1),
+        SpritePart("shin_front", "shin_front", limb_img, limb_sheet, [3], size=(16, 44), pivot=(0.5, 0.92), depth=1),
+        SpritePart("torso", "torso", torso_img, torso_sheet, [0, 1], [0.3, 0.3], size=(44, 76), pivot=(0.5, 0.06), depth=2),
+        SpritePart("head", "head", head_img, head_sheet, [0, 1, 2, 1], [1.2, 0.05, 0.08, 0.05],
+                   size=(56, 56), pivot=(0.5, 0.08), depth=3),
+        SpritePart("arm_front", "arm_front", limb_img, limb_sheet, [2], size=(14, 38), pivot=(0.5, 0.95), depth=4),
+        SpritePart("hand_front", "hand_front", hand_img, hand_sheet, [1, 0], [0.4, 0.4], mode="pingpong",
+                   size=(18, 32), pivot=(0.5, 0.92), depth=4 + dark),
+    ]
+    return CutoutRig(hierarchy, _puppet_key_poses(), [0.25, 0.25, 0.25, 0.25], parts, interpolation=interpolation,
+                     name="puppet")
+
+
+# --------------------------------------------------------------------------------------------------
+# Real sheets: COURSEKIT_DATA_DIR first, else a pinned, verified download
+# --------------------------------------------------------------------------------------------------
+
+_RAW = "https://raw.githubusercontent.com/"
+
+SHEETS = {
+    "kenney_adventurer": dict(
+        file="sprites/kenney_maleAdventurer/character_maleAdventurer_sheet.png", columns=9, rows=5, cell=(96, 128),
+        sequences={"walk": list(range(36, 44)), "idle": [0]},
+        attribution="Kenney, Toon Characters 1 (male adventurer)", license="CC0-1.0",
+        url=_RAW + "padraik/JamSepticEye/8e4446e7063387617f507bb705635e78b92024ce/assets/character_maleAdventurer_sheet.png",
+        sha256="e269b92d84dc6fc49f7752ed8b2ae976ad286473cbe26bc398c8ae3bde14933a",
+    ),
+    "gabe": dict(
+        file="sprites/bevy_generic_rpg/gabe-idle-run.png", columns=7, rows=1, cell=(24, 24),
+        sequences={"idle": [0], "run": [1, 2, 3, 4, 5, 6]},
+        attribution="Generic RPG Pack by Bakudas and Gabe Fern", license="CC0-1.0",
+        url=_RAW + "bevyengine/bevy/4805ca792c3e94eef07afd6fa9a2712f388c9a67/assets/textures/rpg/chars/gabe/gabe-idle-run.png",
+        sha256="48b8ac17973c0b6867c62747bd5c9d36a4fa8430b229e4c997ac7601ba9b2ce8",
+    ),
+    "mani": dict(
+        file="sprites/bevy_generic_rpg/mani-idle-run.png", columns=7, rows=1, cell=(24, 24),
+        sequences={"idle": [0], "run": [1, 2, 3, 4, 5, 6]},
+        attribution="Generic RPG Pack by Bakudas and Gabe Fern", license="CC0-1.0",
+        url=_RAW + "bevyengine/bevy/4805ca792c3e94eef07afd6fa9a2712f388c9a67/assets/textures/rpg/chars/mani/mani-idle-run.png",
+        sha256="d13b06ba762fc73769d0ecaac8537b0d7ec4e139b543504c36b5449bdb7a3231",
+    ),
+    "lilwiz": dict(
+        file="sprites/grafxkid/LilWiz_Running_32x32.png", columns=6, rows=1, cell=(32, 32),
+        sequences={"run": list(range(6))}, attribution="GrafxKid", license="CC0-1.0",
+        url=_RAW + "Ark2000/world_of_alpheratz/4b10365f32eef30c693976e9db4ef9691fdc2b56/images/LilWiz_Running_%2832%20x%2032%29.png",
+        sha256="c7848f3b5f002e98a747029ec9d977344fda16aa72099bee66d35bd07f53b72a",
+    ),
+    "mochi": dict(
+        file="sprites/grafxkid/Mochi_Running_32x32.png", columns=4, rows=1, cell=(32, 32),
+        sequences={"run": list(range(4))}, attribution="GrafxKid", license="CC0-1.0",
+        url=_RAW + "Ark2000/world_of_alpheratz/4b10365f32eef30c693976e9db4ef9691fdc2b56/images/Mochi_Running%20%2832%20x%2032%29.png",
+        sha256="b226feb31f9fd365f73100355a59f4c5c9444bc11e5ed0a527c6c3ed5dc25590",
+    ),
+    "bub": dict(
+        file="sprites/grafxkid/Bub_Running_16x16.png", columns=6, rows=1, cell=(16, 16),
+        sequences={"run": list(range(6))}, attribution="GrafxKid", license="CC0-1.0",
+        url=_RAW + "Ark2000/world_of_alpheratz/4b10365f32eef30c693976e9db4ef9691fdc2b56/images/Bub_Running%20%2816%20x%2016%29.png",
+        sha256="70c103724b66aad18dc93c0fabea44cf3a02600142ce85ab9c7e15c769b44935",
+    ),
+    "explosion": dict(
+        file="sprites/raylib_explosion/explosion.png", columns=5, rows=5, cell=None,  # 204.8 px cells
+        sequences={"explode": list(range(25))}, attribution="Explosion flipbook by Unity Labs Paris", license="CC0-1.0",
+        url=_RAW + "raysan5/raylib/abe23bf82dcab18a618067843aed4eec2b24ba97/examples/textures/resources/explosion.png",
+        sha256="0933819727469f2436687fc636b1d0bfa4d13beacd945999617389c9adcbe64c",
+    ),
+}
+
+GBOT = {
+    "scene": dict(
+        file="cutout/godot_skeleton2d_gBot/player.tscn",
+        url=_RAW + "godotengine/godot-demo-projects/cae8dc567a56d3e7936f171bcb85f0ccb9634ad0/2d/skeleton/player/player.tscn",
+        sha256="efb5f6d1d532249396d98ce5c741aabb3a1f3830555954de719d5e57f999e388",
+    ),
+    "atlas": dict(
+        file="cutout/godot_skeleton2d_gBot/gBot.png",
+        url=_RAW + "godotengine/godot-demo-projects/cae8dc567a56d3e7936f171bcb85f0ccb9634ad0/2d/skeleton/player/gBot.png",
+        sha256="cc5ae61db6aa896cbc65a4f6b8c0835aa43034ef5ebccba7643d59e8370b7a57",
+    ),
+    "attribution": "GBot character (c) circa 2020 Andreas Esau; rigging and animation (c) 2020 RustyStriker",
+    "license": "MIT",
+}
+
+
+def _fetch(relpath: str, url: str, sha256: str) -> Path:
+    """Path of a data file: the shared registry's fetch when it exists, else a private resolver.
+
+    The private resolver follows the data rules: ``$COURSEKIT_DATA_DIR/relpath`` first; else the
+    course's ``../shared/data`` next to a source checkout; else a pooch download of the commit-pinned
+    ``url``, verified against ``sha256`` and cached.
+    """
+    try:
+        from . import registry
+
+        fetch = getattr(registry, "fetch", None)
+    except ImportError:  # pragma: no cover
+        fetch = None
+    if fetch is not None:
+        return Path(fetch(relpath))
+    env = os.environ.get("COURSEKIT_DATA_DIR")
+    if env:
+        p = Path(env) / relpath
+        if p.is_file():
+            return p
+    repo_data = Path(__file__).resolve().parents[3] / "shared" / "data" / relpath
+    if repo_data.is_file():
+        return repo_data
+    try:
+        import pooch
+
+        return Path(pooch.retrieve(url, known_hash=f"sha256:{sha256}", path=pooch.os_cache("coursekit"),
+                                   fname=relpath.replace("/", "__"), progressbar=False))
+    except Exception as e:
+        raise DataError(
+            f"{relpath}: not in COURSEKIT_DATA_DIR and the download from {url} failed ({type(e).__name__}: {e}); "
+            "set COURSEKIT_DATA_DIR to a folder laid out like shared/data, or go online"
+        ) from None
+
+
+def sheet_names() -> list[str]:
+    """Names of the real sheets :func:`load_sheet` knows."""
+    return list(SHEETS)
+
+
+def load_sheet(name: str) -> SheetAsset:
+    """A real CC0 sprite sheet by name (see :data:`SHEETS`), with its layout, sequences and credit.
+
+    Raises
+    ------
+    DataError
+        Unknown name, or the file is neither local nor downloadable.
+    SpriteError
+        The image does not divide into the sheet's declared cells.
+    """
+    from PIL import Image
+
+    if name not in SHEETS:
+        raise DataError(f"no sheet {name!r}; known sheets: {', '.join(SHEETS)}")
+    e = SHEETS[name]
+    path = _fetch(e["file"], e["url"], e["sha256"])
+    img = np.asarray(Image.open(path).convert("RGBA"))
+    sheet = SpriteSheet.from_image(img, e["columns"], e["rows"], cell_size=e["cell"], name=name)
+    return SheetAsset(name, img, sheet, dict(e["sequences"]), e["attribution"], e["license"], str(path))
+
+
+def load_gbot() -> tuple[GodotScene, np.ndarray, str]:
+    """The gBot cut-out from Godot's Skeleton2D demo: ``(scene, atlas RGBA image, attribution)``.
+
+    Raises
+    ------
+    DataError
+        When the files are neither local nor downloadable.
+    """
+    from PIL import Image
+
+    scene_path = _fetch(GBOT["scene"]["file"], GBOT["scene"]["url"], GBOT["scene"]["sha256"])
+    atlas_path = _fetch(GBOT["atlas"]["file"], GBOT["atlas"]["url"], GBOT["atlas"]["sha256"])
+    scene = read_godot_scene(scene_path)
+    atlas = np.asarray(Image.open(atlas_path).convert("RGBA"))
+    return scene, atlas, f"gBot: {GBOT['attribution']} ({GBOT['license']})"

@@ -1,6 +1,8 @@
 """Exercises and grading: tasks with visible and hidden cases, instant checks, release, the grader."""
 
+from .check import check, check_report
+from .compare import Raises, compare_values, summarize
 from .task import Case, Task
 from .tasks import all_tasks, get_task
 
-__all__ = ["Case", "Task", "all_tasks", "get_task"]
+__all__ = ["Case", "Task", "Raises", "all_tasks", "get_task", "check", "check_report", "compare_values", "summarize"]

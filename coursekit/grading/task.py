@@ -69,6 +69,12 @@ class Task:
         Tolerances of the default numeric comparison.
     seed : int
         Seed of the ``numpy.random.default_rng`` passed to ``visible`` and ``hidden``.
+    title : str
+        A few words shown in reports, e.g. ``"bind pose matrices"``.
+    compare : callable, optional
+        ``compare(expected, actual) -> None`` raising ``AssertionError`` on mismatch, used for every
+        case that has no ``compare`` of its own; default: :func:`coursekit.grading.compare_values`
+        with ``atol`` and ``rtol``.
     """
 
     id: str
@@ -82,6 +88,7 @@ class Task:
     rtol: float = 1e-6
     seed: int = 0
     title: str = ""
+    compare: Callable[[Any, Any], None] | None = None
 
     def visible_cases(self) -> list[Case]:
         return list(self.visible(np.random.default_rng(self.seed)))

@@ -1,3 +1,449 @@
-"""Rigid and linear blend skinning (chapters 05 and 06)."""
+r"""Rigid and linear blend skinning (chapters 05 and 06).
 
-__all__: list[str] = []
+With the skinning matrices :math:`S_n = K_n B_n` of the current pose (:func:`coursekit.skinning_matrices`):
+
+- **rigid bind**, one joint per vertex: :math:`v' = S_n v`;
+- **weighted bind**, the skinning equation: :math:`v' = \sum_{0 \le i < k} w_i\, S_{n_i} v`, with
+  :math:`\sum_i w_i = 1`;
+- **normals** move with the inverse transpose of the (blended) 3x3 block, renormalized:
+  :math:`n' \propto (\sum_i w_i A_{n_i})^{-\top} n`. The slides apply the skinning equation to "every
+  spatial vector (vertices, normals, ...)"; for a normal that is only right while the matrices are
+  rotations. Under a non-uniform scale, or once blended (a blend of rotations is not a rotation), the
+  normal must use the inverse transpose, or it stops being perpendicular to the surface.
+
+Vertices are points (homogeneous w = 1), normals are directions (w = 0, no translation).
+
+Every ``*_loop`` function is the slides' per-vertex loop, written for reading; the functions without
+``_loop`` compute the same thing batched, in blocks of vertices so that no temporary grows with the
+mesh (a few MB at most), on up to two threads for big meshes (numpy releases the GIL).
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from ..errors import ShapeError, SkinError, WeightsError
+from .weights import WEIGHT_SUM_ATOL, validate_weights
+
+__all__ = [
+    "rigid",
+    "rigid_loop",
+    "rigid_normals",
+    "lbs",
+    "lbs_loop",
+    "lbs_normals",
+    "lbs_normals_loop",
+    "skin_normals",
+    "blended_matrices",
+    "vertex_normals",
+    "BLOCK_SIZE",
+]
+
+#: At most this many vertices per block on the fast path; the gathered matrices of a block, (b, k, 12)
+#: float64, stay near 3 MB (8192 vertices with 4 influences).
+BLOCK_SIZE = 8192
+#: Below this many vertices a second thread costs more than it saves.
+_THREAD_MIN = 131072
+_pool: ThreadPoolExecutor | None = None
+
+
+def _threads() -> int:
+    return 2 if (os.cpu_count() or 1) >= 2 else 1
+
+
+def _executor() -> ThreadPoolExecutor:
+    global _pool
+    if _pool is None:
+        _pool = ThreadPoolExecutor(max_workers=_threads(), thread_name_prefix="coursekit-skin")
+    return _pool
+
+
+# --------------------------------------------------------------------------------------------------
+# checks
+# --------------------------------------------------------------------------------------------------
+
+
+def _skin(skin) -> np.ndarray:
+    try:
+        S = np.asarray(skin, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise SkinError("skin: cannot read the skinning matrices as numbers; give a (j, 4, 4) float array") from None
+    if S.ndim != 3 or S.shape[1:] != (4, 4):
+        raise SkinError(
+            f"skin: expected (j, 4, 4) skinning matrices S = K B, one per joint, got shape {S.shape}"
+            + (" (a single matrix? wrap it: skin[None])" if S.shape == (4, 4) else "")
+        )
+    if S.shape[0] == 0:
+        raise SkinError("skin: no skinning matrices (j = 0); give one (4, 4) matrix per joint")
+    if not np.all(np.isfinite(S)):
+        j = int(np.argwhere(~np.isfinite(S))[0, 0])
+        raise SkinError(f"skin: matrix {j} contains NaN or infinity")
+    return S
+
+
+def _points(vertices, name: str = "vertices") -> np.ndarray:
+    try:
+        V = np.asarray(vertices, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ShapeError(f"{name}: cannot read as numbers; give a (v, 3) float array") from None
+    if V.ndim != 2 or V.shape[1] != 3:
+        raise ShapeError(f"{name}: expected shape (v, 3), got {V.shape}")
+    if not np.all(np.isfinite(V)):
+        i = int(np.argwhere(~np.isfinite(V))[0, 0])
+        raise ShapeError(f"{name}: vertex {i} is {V[i].tolist()}, which has NaN or infinity")
+    return V
+
+
+def _influences(joints, weights, V, S, normalize, atol, validate):
+    if not validate:
+        J = np.asarray(joints)
+        W = np.asarray(weights, dtype=np.float64)
+        if J.ndim == 1:
+            J, W = J[:, None], W[:, None] if W.ndim == 1 else W
+        if J.shape != W.shape or J.shape[0] != V.shape[0]:
+            raise WeightsError(f"joints {J.shape}, weights {W.shape} and vertices {V.shape} disagree; all need v rows")
+        return J, (validate_weights(J, W)[1] if normalize else W)
+    return validate_weights(joints, weights, S.shape[0], normalize=normalize, atol=atol, vertex_count=V.shape[0])
+
+
+def _rigid_joint(joint, V, S) -> np.ndarray:
+    J = np.asarray(joint)
+    if J.ndim == 2 and J.shape[1] == 1:
+        J = J[:, 0]
+    if J.ndim != 1:
+        raise WeightsError(f"joint: a rigid bind has one joint per vertex, shape (v,); got {J.shape} (use lbs for several)")
+    J, _ = validate_weights(J, np.ones(J.shape), S.shape[0], vertex_count=V.shape[0])
+    return J[:, 0]
+
+
+# --------------------------------------------------------------------------------------------------
+# rigid bind
+# --------------------------------------------------------------------------------------------------
+
+
+def rigid(vertices, joint, skin) -> np.ndarray:
+    r"""Rigid bind: every vertex follows one joint, :math:`v' = S_n v`.
+
+    Parameters
+    ----------
+    vertices : (v, 3) float
+        Bind-pose positions.
+    joint : (v,) int
+        The joint (index into ``skin``) that moves each vertex.
+    skin : (j, 4, 4) float
+        Skinning matrices :math:`S = K B`.
+
+    Returns
+    -------
+    skinned : (v, 3) float
+
+    Raises
+    ------
+    SkinError
+        If ``skin`` is not ``(j, 4, 4)`` or not finite.
+    WeightsError
+        If a joint index is out of range or ``joint`` has the wrong length, naming the vertex.
+    ShapeError
+        If ``vertices`` is not ``(v, 3)`` or not finite.
+    """
+    S = _skin(skin)
+    V = _points(vertices)
+    J = _rigid_joint(joint, V, S)
+    out = np.empty_like(V)
+    A = S[:, :3, :]
+    for s in range(0, len(V), BLOCK_SIZE):
+        e = min(s + BLOCK_SIZE, len(V))
+        M = A[J[s:e]]
+        np.einsum("bij,bj->bi", M[:, :, :3], V[s:e], out=out[s:e])
+        out[s:e] += M[:, :, 3]
+    return out
+
+
+def rigid_loop(vertices, joint, skin) -> np.ndarray:
+    """The rigid bind one vertex at a time, as on the slides (for reading; :func:`rigid` is the fast one)."""
+    S = _skin(skin)
+    V = _points(vertices)
+    J = _rigid_joint(joint, V, S)
+    out = np.empty_like(V)
+    for v in range(len(V)):
+        n = J[v]                                # the one joint influencing vertex v
+        p = np.append(V[v], 1.0)                # a point: homogeneous w = 1
+        out[v] = (S[n] @ p)[:3]                 # v' = S_n v
+    return out
+
+
+def _inverse_transpose_apply(A: np.ndarray, N: np.ndarray) -> np.ndarray:
+    r"""Rows :math:`A^{-\top} n`, normalized, for (b, 3, 3) A and (b, 3) n, via the cofactor matrix.
+
+    :math:`A^{-\top} = \operatorname{cof}(A) / \det A` with the columns of :math:`\operatorname{cof}(A)`
+    the cross products of A's columns: no inverse is formed, so a singular blend gives a zero normal
+    instead of infinities.
+    """
+    c0, c1, c2 = A[:, :, 0], A[:, :, 1], A[:, :, 2]
+    out = (
+        N[:, 0:1] * np.cross(c1, c2)
+        + N[:, 1:2] * np.cross(c2, c0)
+        + N[:, 2:3] * np.cross(c0, c1)
+    )
+    det = np.einsum("bi,bi->b", c0, np.cross(c1, c2))
+    out *= np.where(det < 0, -1.0, 1.0)[:, None]  # a mirror flips the cofactor's sign
+    length = np.linalg.norm(out, axis=1, keepdims=True)
+    return out / np.where(length > 0, length, 1.0)
+
+
+def rigid_normals(normals, joint, skin) -> np.ndarray:
+    r"""Normals of a rigid bind: :math:`n' = A_n^{-\top} n / \lVert A_n^{-\top} n \rVert`, A the 3x3 block of :math:`S_n`.
+
+    Parameters
+    ----------
+    normals : (v, 3) float
+    joint : (v,) int
+    skin : (j, 4, 4) float
+
+    Returns
+    -------
+    normals : (v, 3) float
+        Unit length (a zero input normal stays zero).
+    """
+    S = _skin(skin)
+    N = _points(normals, "normals")
+    J = _rigid_joint(joint, N, S)
+    return _inverse_transpose_apply(S[J, :3, :3], N)
+
+
+# --------------------------------------------------------------------------------------------------
+# weighted bind: the skinning equation
+# --------------------------------------------------------------------------------------------------
+
+
+def _block_rows(k: int) -> int:
+    """Vertices per block so that the gathered (b, k, 12) matrices stay near 3 MB."""
+    return max(1024, min(BLOCK_SIZE, (3 << 20) // (96 * max(k, 1))))
+
+
+def _blend_block(S12, J, W, G):
+    r"""The blended 3x4 matrix of each vertex of a block, :math:`M_v = \sum_i w_{v,i} S_{n_{v,i}}`, as (b, 3, 4).
+
+    One gather of every influence's matrix into G (b, k, 12), then the weighted sum over k as a stack of
+    (1, k) @ (k, 12) products, which numpy runs in one C loop.
+    """
+    b, k = J.shape
+    g = G[:b, :k]
+    # mode="clip" skips numpy's bounds check; the indices were checked up front (or trusted)
+    np.take(S12, J, axis=0, out=g, mode="clip")
+    a = np.matmul(W[:, None, :], g)
+    return a.reshape(b, 3, 4)
+
+
+def _lbs_range(V, J, W, S12, out, start, stop):
+    rows = _block_rows(J.shape[1])
+    G = np.empty((rows, J.shape[1], 12))
+    for s in range(start, stop, rows):
+        e = min(s + rows, stop)
+        M = _blend_block(S12, J[s:e], W[s:e], G)
+        o = out[s:e]
+        np.einsum("bij,bj->bi", M[:, :, :3], V[s:e], out=o)
+        o += M[:, :, 3]
+
+
+def lbs(
+    vertices,
+    joints,
+    weights,
+    skin,
+    *,
+    normalize: bool = False,
+    atol: float = WEIGHT_SUM_ATOL,
+    validate: bool = True,
+) -> np.ndarray:
+    r"""Linear blend skinning, the skinning equation :math:`v' = \sum_{0 \le i < k} w_i\, S_{n_i}\, v`.
+
+    Computed as the blended matrix :math:`M = \sum_i w_i S_{n_i}` applied to v (the same sum, fewer
+    products), in blocks of :data:`BLOCK_SIZE` vertices.
+
+    Parameters
+    ----------
+    vertices : (v, 3) float
+        Bind-pose positions.
+    joints : (v, k) int
+        Joint index of each influence (into ``skin``); any k >= 1, 4 in real-time engines.
+    weights : (v, k) float
+        Influence strengths; each row sums to 1.
+    skin : (j, 4, 4) float
+        Skinning matrices :math:`S = K B`.
+    normalize : bool
+        Rescale weight rows to sum to 1 instead of rejecting them.
+    atol : float
+        Tolerance on the weight sums.
+    validate : bool
+        Check the influences (once per call, O(v k)). Pass False in a frame loop once they have been
+        checked with :func:`validate_weights`; shapes are still checked.
+
+    Returns
+    -------
+    skinned : (v, 3) float
+
+    Raises
+    ------
+    WeightsError
+        Joint index out of range, weights NaN, negative, of the wrong shape, or not summing to 1
+        (unless ``normalize=True``), naming the vertex.
+    SkinError
+        ``skin`` not ``(j, 4, 4)`` or not finite.
+    ShapeError
+        ``vertices`` not ``(v, 3)`` or not finite.
+    """
+    S = _skin(skin)
+    V = _points(vertices)
+    J, W = _influences(joints, weights, V, S, normalize, atol, validate)
+    if not validate and J.size and (J.min() < 0 or J.max() >= S.shape[0]):
+        raise WeightsError(f"joints: an index is out of range for {S.shape[0]} skin matrices")
+    J = J.astype(np.intp, copy=False)  # np.take's native index type: no cast per block
+    W = np.ascontiguousarray(W, dtype=np.float64)
+    S12 = np.ascontiguousarray(S[:, :3, :].reshape(-1, 12))
+    out = np.empty_like(V)
+    n = len(V)
+    threads = _threads()
+    if n < _THREAD_MIN or threads == 1:
+        _lbs_range(V, J, W, S12, out, 0, n)
+    else:
+        # split on block boundaries, one contiguous range per thread
+        rows = _block_rows(J.shape[1])
+        per = -(-n // (threads * rows)) * rows
+        futures = [
+            _executor().submit(_lbs_range, V, J, W, S12, out, s, min(s + per, n)) for s in range(0, n, per)
+        ]
+        for f in futures:
+            f.result()
+    return out
+
+
+def lbs_loop(vertices, joints, weights, skin, *, normalize: bool = False, atol: float = WEIGHT_SUM_ATOL) -> np.ndarray:
+    """The skinning equation one vertex and one influence at a time, as on the slides (for reading).
+
+    Same parameters and checks as :func:`lbs`, which the tests hold equal to this.
+    """
+    S = _skin(skin)
+    V = _points(vertices)
+    J, W = validate_weights(joints, weights, S.shape[0], normalize=normalize, atol=atol, vertex_count=len(V))
+    out = np.zeros_like(V)
+    for v in range(len(V)):
+        p = np.append(V[v], 1.0)                    # a point: homogeneous w = 1
+        total = np.zeros(4)
+        for i in range(J.shape[1]):                 # influence i of vertex v
+            total += W[v, i] * (S[J[v, i]] @ p)     # w_i S_{n_i} v
+        out[v] = total[:3]
+    return out
+
+
+def blended_matrices(joints, weights, skin, *, normalize: bool = False, atol: float = WEIGHT_SUM_ATOL) -> np.ndarray:
+    r"""Each vertex's blended matrix :math:`M_v = \sum_i w_i S_{n_i}`, so that :func:`lbs` is :math:`v' = M_v v`.
+
+    Parameters
+    ----------
+    joints : (v, k) int
+    weights : (v, k) float
+    skin : (j, 4, 4) float
+
+    Returns
+    -------
+    M : (v, 4, 4) float
+        16 floats per vertex: for teaching and for small meshes (:func:`lbs` never forms these).
+    """
+    S = _skin(skin)
+    J, W = validate_weights(joints, weights, S.shape[0], normalize=normalize, atol=atol)
+    return np.einsum("vk,vkij->vij", W, S[J])
+
+
+def lbs_normals(
+    normals,
+    joints,
+    weights,
+    skin,
+    *,
+    normalize: bool = False,
+    atol: float = WEIGHT_SUM_ATOL,
+    validate: bool = True,
+) -> np.ndarray:
+    r"""Skinned normals: the inverse transpose of each vertex's blended 3x3 block, renormalized.
+
+    .. math:: A_v = \sum_i w_i\, S_{n_i}[0{:}3, 0{:}3], \qquad n' = \frac{A_v^{-\top} n}{\lVert A_v^{-\top} n \rVert}
+
+    A normal is a direction (no translation). Tangents, which lie in the surface, move with
+    :math:`A_v` itself; the inverse transpose keeps :math:`n' \cdot (A_v t) = n \cdot t = 0`.
+
+    Parameters
+    ----------
+    normals : (v, 3) float
+    joints : (v, k) int
+    weights : (v, k) float
+    skin : (j, 4, 4) float
+
+    Returns
+    -------
+    normals : (v, 3) float
+        Unit length (a zero normal, or a vertex whose blended matrix is singular, gives zero).
+    """
+    S = _skin(skin)
+    N = _points(normals, "normals")
+    J, W = _influences(joints, weights, N, S, normalize, atol, validate)
+    S12 = np.ascontiguousarray(S[:, :3, :].reshape(-1, 12))
+    out = np.empty_like(N)
+    rows = _block_rows(J.shape[1])
+    G = np.empty((rows, J.shape[1], 12))
+    for s in range(0, len(N), rows):
+        e = min(s + rows, len(N))
+        M = _blend_block(S12, J[s:e].astype(np.intp, copy=False), W[s:e], G)
+        out[s:e] = _inverse_transpose_apply(M[:, :, :3], N[s:e])
+    return out
+
+
+#: The generic name: normals of a weighted bind (a rigid bind is the case k = 1).
+skin_normals = lbs_normals
+
+
+def lbs_normals_loop(normals, joints, weights, skin, *, normalize: bool = False, atol: float = WEIGHT_SUM_ATOL) -> np.ndarray:
+    """:func:`lbs_normals` one vertex at a time, with an explicit inverse (for reading)."""
+    S = _skin(skin)
+    N = _points(normals, "normals")
+    J, W = validate_weights(joints, weights, S.shape[0], normalize=normalize, atol=atol, vertex_count=len(N))
+    out = np.zeros_like(N)
+    for v in range(len(N)):
+        A = np.zeros((3, 3))
+        for i in range(J.shape[1]):
+            A += W[v, i] * S[J[v, i], :3, :3]       # blend the 3x3 blocks
+        n = np.linalg.inv(A).T @ N[v]               # inverse transpose
+        out[v] = n / np.linalg.norm(n)
+    return out
+
+
+def vertex_normals(positions, faces) -> np.ndarray:
+    r"""Area-weighted vertex normals of a triangle mesh: the sum of the adjacent faces' :math:`(p_1 - p_0) \times (p_2 - p_0)`, normalized.
+
+    Parameters
+    ----------
+    positions : (v, 3) float
+    faces : (f, 3) int
+        Counter-clockwise triangles seen from outside.
+
+    Returns
+    -------
+    normals : (v, 3) float
+        Unit length; zero for a vertex in no face.
+    """
+    P = _points(positions, "positions")
+    F = np.asarray(faces)
+    if F.ndim != 2 or F.shape[1] != 3 or (F.size and not np.issubdtype(F.dtype, np.integer)):
+        raise ShapeError(f"faces: expected (f, 3) integer vertex indices, got {F.shape} {F.dtype}")
+    if F.size and (F.min() < 0 or F.max() >= len(P)):
+        bad = int(np.flatnonzero((F < 0).any(1) | (F >= len(P)).any(1))[0])
+        raise ShapeError(f"faces: face {bad} {F[bad].tolist()} has a vertex index outside 0..{len(P) - 1}")
+    fn = np.cross(P[F[:, 1]] - P[F[:, 0]], P[F[:, 2]] - P[F[:, 0]])
+    out = np.zeros_like(P)
+    for c in range(3):
+        np.add.at(out, F[:, c], fn)
+    length = np.linalg.norm(out, axis=1, keepdims=True)
+    return out / np.where(length > 0, length, 1.0)

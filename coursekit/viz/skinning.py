@@ -1,3 +1,389 @@
-"""Scenes of skinned meshes, skeletons and weights (chapters 05, 06)."""
+r"""Scenes of skinned meshes, skeletons and weights (chapters 05, 06).
 
-__all__: list[str] = []
+- :func:`joint_weights`: the weight one joint has at every vertex (the slides' "paint skin weights" view);
+- :func:`plot_skinned`: a matplotlib figure of a skinned asset at one time, coloured by a joint's weights,
+  with its skeleton (bones as lines, joints as dots);
+- :class:`SkinnedScene`: the same scene kept alive for animation. :meth:`SkinnedScene.update` skins the
+  mesh and writes the new points *into* the existing pyvista mesh (or matplotlib collection), never
+  rebuilding an actor, and records how long skinning and drawing took;
+- :func:`show_skinned`: a pyvista scene where VTK renders, else the matplotlib figure (with a notice).
+
+pyvista is imported only inside functions, through :mod:`coursekit.viz.render`.
+"""
+
+from __future__ import annotations
+
+import time as _time
+
+import numpy as np
+
+from ..assets import SkinnedAsset
+from ..errors import AssetError
+from . import render
+
+__all__ = [
+    "joint_weights",
+    "skeleton_segments",
+    "plot_skinned",
+    "plot_weight_sums",
+    "SkinnedScene",
+    "show_skinned",
+]
+
+_BONE = "#303030"
+_JOINT = "#d62728"
+_CMAP = "viridis"
+
+
+def joint_weights(asset: SkinnedAsset, joint: int | str, primitive: int | None = None) -> list[np.ndarray] | np.ndarray:
+    r"""The weight of one joint at every vertex, :math:`\sum_{i : n_i = j} w_i` (0 where it has no influence).
+
+    Parameters
+    ----------
+    asset : SkinnedAsset
+    joint : int or str
+        A hierarchy node (index or name); it must be a joint of the primitive's skin to have weight.
+    primitive : int, optional
+        One primitive; by default a list with one array per primitive.
+
+    Returns
+    -------
+    weights : (v,) float, or a list of them
+    """
+    node = asset.hierarchy.index(joint)
+    out = []
+    for prim in asset.primitives:
+        skin_joints = np.asarray(asset.skins[prim.skin].joints)
+        hit = np.flatnonzero(skin_joints == node)
+        J = np.asarray(prim.joints)
+        W = np.asarray(prim.weights, dtype=np.float64)
+        if J.ndim == 1:
+            J, W = J[:, None], W[:, None]
+        w = np.zeros(len(J))
+        for h in hit:
+            w += np.where(J == h, W, 0.0).sum(axis=1)
+        out.append(w)
+    return out if primitive is None else out[primitive]
+
+
+def skeleton_segments(asset: SkinnedAsset, K: np.ndarray, joints_only: bool = True):
+    """Joint positions and parent-child bone segments from world transforms K ``(n, 4, 4)``.
+
+    Returns
+    -------
+    points : (m, 3) float
+        Positions of the shown nodes (the skins' joints, or every node).
+    lines : (l, 2) int
+        Index pairs into ``points``: one per node whose parent is shown too.
+    """
+    if joints_only and asset.skins:
+        shown = np.unique(np.concatenate([np.asarray(s.joints) for s in asset.skins]))
+    else:
+        shown = np.arange(len(asset.hierarchy))
+    where = -np.ones(len(asset.hierarchy), dtype=np.int64)
+    where[shown] = np.arange(len(shown))
+    parents = asset.hierarchy.parents
+    lines = [(where[parents[n]], where[n]) for n in shown if parents[n] >= 0 and where[parents[n]] >= 0]
+    return K[shown, :3, 3], np.array(lines, dtype=np.int64).reshape(-1, 2)
+
+
+def _frame_data(asset: SkinnedAsset, animation, time: float, method: str):
+    K = asset.world_transforms(animation, time)
+    S = asset.skinning_matrices_from(K)
+    from .. import assets as _assets
+
+    from .. import skinning as sk
+
+    fn = _assets._method(method, sk)
+    positions = [fn(prim, S[prim.skin]) for prim in asset.primitives]
+    return K, positions
+
+
+def _colors(asset, joint):
+    if joint is None:
+        return None
+    return np.concatenate(joint_weights(asset, joint))
+
+
+def _setup_axes(ax, pts: np.ndarray, view: tuple[float, float]):
+    lo, hi = pts.min(0), pts.max(0)
+    c, r = (lo + hi) / 2, max(float(np.max(hi - lo)) / 2, 1e-6) * 1.05
+    # matplotlib's 3D axes are z-up; the course's assets are y-up, so plot (x, z, y)
+    ax.set_xlim(c[0] - r, c[0] + r)
+    ax.set_ylim(c[2] - r, c[2] + r)
+    ax.set_zlim(c[1] - r, c[1] + r)
+    ax.set_box_aspect((1, 1, 1))
+    ax.view_init(elev=view[0], azim=view[1])
+    ax.set_xlabel("x")
+    ax.set_ylabel("z")
+    ax.set_zlabel("y (up)")
+
+
+def _yup(p: np.ndarray) -> np.ndarray:
+    return p[..., [0, 2, 1]]
+
+
+def plot_skinned(
+    asset: SkinnedAsset,
+    animation=0,
+    time: float = 0.0,
+    method: str = "lbs",
+    joint: int | str | None = None,
+    ax=None,
+    view: tuple[float, float] = (15.0, -60.0),
+    title: str | None = None,
+    skeleton: bool = True,
+    max_faces: int = 20000,
+):
+    """A matplotlib figure of ``asset`` skinned at ``time``, coloured by ``joint``'s weights (if given).
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+    """
+    return SkinnedScene(asset, animation, time, method, joint, backend="matplotlib", ax=ax, view=view,
+                        title=title, skeleton=skeleton, max_faces=max_faces).figure
+
+
+def plot_weight_sums(asset: SkinnedAsset, scale: float, animation=None, time: float = 0.0, view=(15.0, -60.0)):
+    """Side by side: the mesh skinned with its weights, and with every weight multiplied by ``scale``.
+
+    With weights summing to :math:`\\sigma` instead of 1, the skinning equation gives
+    :math:`\\sigma \\sum_i \\tilde w_i S_{n_i} v`: the mesh scales by σ toward the world origin.
+    """
+    from matplotlib.figure import Figure
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    from .. import skinning as sk
+
+    S = asset.skinning_matrices(animation, time)
+    fig = Figure(figsize=(8, 4))
+    shown = []
+    for k, (factor, label) in enumerate(((1.0, "weights sum to 1"), (scale, f"weights sum to {scale:g}"))):
+        ax = fig.add_subplot(1, 2, k + 1, projection="3d")
+        pts_all = []
+        for prim in asset.primitives:
+            p = sk.lbs(prim.positions, prim.joints, np.asarray(prim.weights) * factor, S[prim.skin], validate=False)
+            pts_all.append(p)
+            coll = Poly3DCollection(_yup(p)[prim.faces], facecolor="#9ecae1", edgecolor="#3182bd", linewidths=0.1, alpha=0.9)
+            ax.add_collection3d(coll)
+        shown.append((ax, np.concatenate(pts_all)))
+        ax.scatter([0], [0], [0], color="k", s=20)
+        ax.set_title(label)
+    both = np.concatenate([p for _, p in shown] + [np.zeros((1, 3))])
+    for ax, _ in shown:
+        _setup_axes(ax, both, view)
+    fig.tight_layout()
+    return fig
+
+
+class SkinnedScene:
+    """A skinned asset drawn once and then updated in place, frame after frame.
+
+    Parameters
+    ----------
+    asset : SkinnedAsset
+    animation, time, method
+        The first frame (see :meth:`SkinnedAsset.skinned_positions`).
+    joint : int or str, optional
+        Colour the mesh by this joint's weights ("paint skin weights"); None for a plain colour.
+    backend : {"auto", "pyvista", "matplotlib"}
+        ``"auto"`` takes pyvista where VTK renders off screen, else matplotlib (with a one-line notice).
+    ax : matplotlib 3D axes, optional
+        Draw into these (matplotlib back end).
+
+    Attributes
+    ----------
+    timings : dict
+        Seconds spent by the last :meth:`update` in ``"skin"`` (pose, FK, S = K B, skinning) and in
+        ``"draw"`` (writing points and colours, rendering).
+    """
+
+    def __init__(self, asset: SkinnedAsset, animation=0, time: float = 0.0, method: str = "lbs", joint=None,
+                 backend: str = "auto", ax=None, view=(15.0, -60.0), title=None, skeleton: bool = True,
+                 max_faces: int = 20000, window_size=(520, 420), xray: bool = False):
+        if not isinstance(asset, SkinnedAsset):
+            raise AssetError(f"SkinnedScene: expected a SkinnedAsset, got {type(asset).__name__}")
+        if backend not in ("auto", "pyvista", "matplotlib"):
+            raise AssetError(f"SkinnedScene: unknown backend {backend!r}; use 'auto', 'pyvista' or 'matplotlib'")
+        self.asset = asset
+        self.animation, self.time, self.method, self.joint = animation, float(time), method, joint
+        self.skeleton = skeleton
+        self.title = title
+        self.xray = bool(xray)
+        self.timings = {"skin": 0.0, "draw": 0.0}
+        self._offsets = np.cumsum([0] + [len(p.positions) for p in asset.primitives])
+        faces = [np.asarray(p.faces) + o for p, o in zip(asset.primitives, self._offsets[:-1])]
+        self._faces = np.concatenate(faces) if faces else np.zeros((0, 3), np.int64)
+        if len(self._faces) > max_faces:  # matplotlib slows down with many polygons: draw every n-th
+            self._faces_mpl = self._faces[:: int(np.ceil(len(self._faces) / max_faces))]
+        else:
+            self._faces_mpl = self._faces
+        pv = None
+        if backend in ("auto", "pyvista"):
+            pv = render.pyvista()
+            if pv is None:
+                if backend == "pyvista":
+                    raise AssetError("SkinnedScene: pyvista cannot render here; use backend='matplotlib'")
+                render.notice()
+        self.backend = "pyvista" if pv is not None else "matplotlib"
+        t0 = _time.perf_counter()
+        K, positions = _frame_data(asset, animation, time, method)
+        self.timings["skin"] = _time.perf_counter() - t0
+        self._build_pyvista(pv, K, positions, window_size) if pv is not None else self._build_mpl(K, positions, ax, view)
+
+    # -- building (once) ---------------------------------------------------------------------------
+
+    def _build_pyvista(self, pv, K, positions, window_size):
+        pts = np.concatenate(positions)
+        faces = np.hstack([np.full((len(self._faces), 1), 3), self._faces]).ravel()
+        self.mesh = pv.PolyData(pts.copy(), faces)
+        self.plotter = pv.Plotter(off_screen=True, window_size=list(window_size))
+        c = _colors(self.asset, self.joint)
+        if c is not None:
+            self.mesh.point_data["weight"] = c
+            self.mesh_actor = self.plotter.add_mesh(self.mesh, scalars="weight", cmap=_CMAP, clim=[0, 1], smooth_shading=True,
+                                  scalar_bar_args={"title": f"weight of {self._joint_name()}"})
+        else:
+            self.mesh_actor = self.plotter.add_mesh(self.mesh, color="#9ecae1", smooth_shading=True)
+        self.mesh_actor.prop.opacity = 0.45 if self.xray else 1.0
+        jp, lines = skeleton_segments(self.asset, K)
+        self.joints_poly = pv.PolyData(jp.copy())
+        self.bones_poly = pv.PolyData(jp.copy(), lines=np.hstack([np.full((len(lines), 1), 2), lines]).ravel())
+        if self.skeleton:
+            self.plotter.add_mesh(self.bones_poly, color=_BONE, line_width=3, render_lines_as_tubes=True)
+            self.plotter.add_mesh(self.joints_poly, color=_JOINT, point_size=10, render_points_as_spheres=True)
+        if self.title:
+            self.plotter.add_text(self.title, font_size=10)
+        self.plotter.camera_position = "xy"
+        self.plotter.camera.azimuth = 30
+        self.plotter.camera.elevation = 15
+        self.plotter.reset_camera()
+        self.figure = None
+
+    def _build_mpl(self, K, positions, ax, view):
+        import matplotlib
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+        from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+        if ax is None:
+            # not through pyplot: the notebook shows the figure only where it is returned or drawn
+            self.figure = Figure(figsize=(5.5, 5))
+            FigureCanvasAgg(self.figure)
+            ax = self.figure.add_subplot(projection="3d")
+        else:
+            self.figure = ax.figure
+        self.ax = ax
+        pts = np.concatenate(positions)
+        c = _colors(self.asset, self.joint)
+        self._cmap = matplotlib.colormaps[_CMAP]
+        self.poly = Poly3DCollection(_yup(pts)[self._faces_mpl], linewidths=0.05, edgecolor=(0, 0, 0, 0.15))
+        self._set_mpl_colors(c)
+        ax.add_collection3d(self.poly)
+        jp, lines = skeleton_segments(self.asset, K)
+        self._lines = lines
+        self.bone_artists = []
+        self.joint_artist = None
+        if self.skeleton:
+            for a, b in lines:
+                seg = _yup(jp[[a, b]])
+                (ln,) = ax.plot(seg[:, 0], seg[:, 1], seg[:, 2], color=_BONE, lw=2, zorder=5)
+                self.bone_artists.append(ln)
+            j = _yup(jp)
+            self.joint_artist = ax.scatter(j[:, 0], j[:, 1], j[:, 2], color=_JOINT, s=12, depthshade=False, zorder=6)
+        _setup_axes(ax, pts, view)
+        if self.title:
+            ax.set_title(self.title)
+        elif self.joint is not None:
+            ax.set_title(f"weights of {self._joint_name()}")
+        self.plotter = None
+
+    def _joint_name(self) -> str:
+        return self.asset.hierarchy.names[self.asset.hierarchy.index(self.joint)]
+
+    def _set_mpl_colors(self, c):
+        if c is None:
+            self.poly.set_facecolor("#9ecae1")
+        else:
+            self.poly.set_facecolor(self._cmap(c[self._faces_mpl].mean(axis=1)))
+
+    # -- updating (every frame) --------------------------------------------------------------------
+
+    def set_xray(self, on: bool) -> None:
+        """See-through mesh, so that the skeleton inside shows (slower to render with software OpenGL)."""
+        self.xray = bool(on)
+        if self.backend == "pyvista":
+            self.mesh_actor.prop.opacity = 0.45 if self.xray else 1.0
+        else:
+            self.poly.set_alpha(0.35 if self.xray else 1.0)
+
+    def update(self, animation=None, time: float | None = None, method: str | None = None, joint="keep", render_now: bool = True):
+        """Skin the mesh for a new frame and write it into the existing scene; returns :attr:`timings`."""
+        if animation is not None:
+            self.animation = animation
+        if time is not None:
+            self.time = float(time)
+        if method is not None:
+            self.method = method
+        joint_changed = joint != "keep" and joint != self.joint
+        if joint != "keep":
+            self.joint = joint
+        t0 = _time.perf_counter()
+        K, positions = _frame_data(self.asset, self.animation, self.time, self.method)
+        t1 = _time.perf_counter()
+        pts = np.concatenate(positions)
+        jp, _ = skeleton_segments(self.asset, K)
+        if self.backend == "pyvista":
+            self.mesh.points[:] = pts          # in place: the actor and its mapper stay
+            self.joints_poly.points[:] = jp
+            self.bones_poly.points[:] = jp
+            if joint_changed and self.joint is not None and "weight" in self.mesh.point_data:
+                self.mesh.point_data["weight"][:] = _colors(self.asset, self.joint)
+                self.mesh.Modified()
+            if render_now:
+                self.plotter.render()
+        else:
+            self.poly.set_verts(_yup(pts)[self._faces_mpl])
+            if joint_changed:
+                self._set_mpl_colors(_colors(self.asset, self.joint))
+                if self.joint is not None and not self.title:
+                    self.ax.set_title(f"weights of {self._joint_name()}")
+            if self.skeleton:
+                for ln, (a, b) in zip(self.bone_artists, self._lines):
+                    seg = _yup(jp[[a, b]])
+                    ln.set_data_3d(seg[:, 0], seg[:, 1], seg[:, 2])
+                j = _yup(jp)
+                self.joint_artist._offsets3d = (j[:, 0], j[:, 1], j[:, 2])
+            if render_now:
+                self.figure.canvas.draw()
+        t2 = _time.perf_counter()
+        self.timings = {"skin": t1 - t0, "draw": t2 - t1}
+        return self.timings
+
+    def show(self, **kwargs):
+        """Display the scene: the pyvista plotter (static PNG in CI, trame in JupyterLab) or the figure."""
+        if self.backend == "pyvista":
+            return self.plotter.show(jupyter_backend=render.jupyter_backend(), **kwargs)
+        return self.figure
+
+    def screenshot(self) -> np.ndarray:
+        """The current frame as an RGB image ``(h, w, 3)`` uint8."""
+        if self.backend == "pyvista":
+            return self.plotter.screenshot(return_img=True)
+        self.figure.canvas.draw()
+        return np.asarray(self.figure.canvas.buffer_rgba())[..., :3].copy()
+
+    def close(self):
+        """Free the render window (pyvista); a matplotlib figure needs nothing."""
+        if self.backend == "pyvista":
+            self.plotter.close()
+
+
+def show_skinned(asset: SkinnedAsset, animation=0, time: float = 0.0, method: str = "lbs", joint=None, **kwargs):
+    """Show ``asset`` at one frame: pyvista where VTK renders off screen, else matplotlib (with a notice).
+
+    Returns what the notebook should display: the pyvista view, or the matplotlib figure.
+    """
+    scene = SkinnedScene(asset, animation, time, method, joint, **kwargs)
+    return scene.show()

@@ -1,3 +1,412 @@
-"""Figures of sprite sheets, UV rectangles and cut-out rigs (chapters 01, 02)."""
+"""Figures of sprite sheets, UV rectangles, keyframe controllers and cut-out rigs (chapters 01, 02).
 
-__all__: list[str] = []
+All matplotlib. Each function draws into ``ax`` (or new axes) and returns the figure.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..animation import KeyframeController, MODES, sample_keys
+from ..cutout import CutoutRig, GodotScene
+from ..sprites import SpriteSheet
+
+__all__ = [
+    "show_sheet",
+    "show_magnifier",
+    "show_strip",
+    "show_controller_modes",
+    "show_interpolation",
+    "show_rig",
+    "show_rig_poses",
+    "show_channel_roles",
+    "show_gbot",
+    "show_images",
+    "show_gbot_poses",
+]
+
+
+def _figure(figsize=None):
+    """A figure outside pyplot that a notebook shows once, as a PNG, when it is a cell's value."""
+    from matplotlib.figure import Figure
+
+    class _PngFigure(Figure):
+        def _repr_png_(self) -> bytes:
+            import io
+
+            buf = io.BytesIO()
+            self.savefig(buf, format="png", dpi=90, bbox_inches="tight")
+            return buf.getvalue()
+
+    return _PngFigure(figsize=figsize)
+
+
+def _subplots(*args, figsize=None, **kwargs):
+    """A figure outside pyplot (so a notebook shows it once, as the cell's value) and its axes."""
+    fig = _figure(figsize)
+    return fig, fig.subplots(*args, **kwargs)
+
+
+def _axes(ax, figsize=(5, 5)):
+    if ax is None:
+        return _subplots(figsize=figsize)
+    return ax.figure, ax
+
+
+def _unpack(asset, sheet):
+    """Accept a SheetAsset or an (image, sheet) pair."""
+    if sheet is None:
+        return asset.image, asset.sheet, getattr(asset, "credit", "")
+    return np.asarray(asset), sheet, ""
+
+
+def show_sheet(asset, sheet: SpriteSheet | None = None, index: int | None = None, origin: str = "bottom-left",
+               ax=None, numbers: bool = True):
+    """The sheet image in UV space with its cell grid, and frame ``index``'s UV rectangle, offset and scale.
+
+    Parameters
+    ----------
+    asset : SheetAsset or (H, W[, C]) array
+        A sheet asset, or an image together with ``sheet``.
+    sheet : SpriteSheet, optional
+    index : int, optional
+        Frame whose cell is highlighted.
+    origin : {"bottom-left", "top-left"}
+        The v convention of the axes (and of the offset printed).
+    numbers : bool
+        Print each frame number in its cell.
+    """
+    img, sheet, credit = _unpack(asset, sheet)
+    sheet.check_image(img)
+    fig, ax = _axes(ax)
+    top_left = origin == "top-left"
+    # imshow puts row 0 at the top of the extent: v = 1 (bottom-left) or v = 0 (top-left)
+    ax.imshow(img, extent=(0, 1, 0, 1) if not top_left else (0, 1, 1, 0), interpolation="nearest")
+    rects = sheet.uv_rect(np.arange(sheet.count), origin)
+    from matplotlib.patches import Rectangle, FancyArrowPatch
+
+    for i, (u0, v0, u1, v1) in enumerate(rects):
+        ax.add_patch(Rectangle((u0, v0), u1 - u0, v1 - v0, fill=False, lw=0.6, ec="0.3"))
+        if numbers and sheet.count <= 64:
+            ax.text(u0 + 0.02 * (u1 - u0), v1 - 0.04 * (v1 - v0) if not top_left else v0 + 0.04 * (v1 - v0), str(i),
+                    fontsize=7, color="k", va="top" if not top_left else "top",
+                    bbox=dict(boxstyle="square,pad=0.1", fc="w", ec="none", alpha=0.7))
+    if index is not None:
+        u0, v0, u1, v1 = sheet.uv_rect(index, origin)
+        ax.add_patch(Rectangle((u0, v0), u1 - u0, v1 - v0, fill=False, lw=2.5, ec="crimson"))
+        ax.add_patch(FancyArrowPatch((0, 0), (u0, v0), arrowstyle="-|>", mutation_scale=12, color="crimson", lw=1.5))
+        ax.plot([u0], [v0], "o", color="crimson", ms=5)
+        s = sheet.uv_scale
+        ax.set_title(f"frame {index}: offset ({u0:.4g}, {v0:.4g}), scale ({s[0]:.4g}, {s[1]:.4g})", fontsize=10)
+    ax.set_xlim(-0.02, 1.02)
+    ax.set_ylim((-0.02, 1.02) if not top_left else (1.02, -0.02))
+    ax.set_xlabel("u")
+    ax.set_ylabel("v" + ("  (down: top-left origin)" if top_left else "  (up: OpenGL, bottom-left origin)"))
+    ax.set_aspect("equal" if img.shape[0] == img.shape[1] else "auto")
+    if credit:
+        ax.text(0, -0.1, credit, transform=ax.transAxes, fontsize=7, color="0.35", va="top")
+    return fig
+
+
+def show_magnifier(asset, sheet: SpriteSheet | None = None, index: int = 0, figsize=(10, 4.6)):
+    """The slides' "rectangular magnifying glass": the plane's default UV square mapped onto one cell.
+
+    Left: the plane, drawn by rasterizing it through the shader line ``uv * scale + offset``. Right:
+    the sheet in UV space, with the cell that the plane's corners land on.
+    """
+    from matplotlib.patches import ConnectionPatch, Rectangle
+
+    img, sheet, credit = _unpack(asset, sheet)
+    fig, (a0, a1) = _subplots(1, 2, figsize=figsize, gridspec_kw=dict(width_ratios=(1, 1.25)))
+    frame = sheet.plane_image(img, index)
+    a0.imshow(frame, extent=(0, 1, 0, 1), interpolation="nearest")
+    a0.add_patch(Rectangle((0, 0), 1, 1, fill=False, lw=2, ec="navy"))
+    a0.set_title("plane with default UVs (0..1)", fontsize=10)
+    a0.set_xlabel("u")
+    a0.set_ylabel("v")
+    a0.set_xlim(-0.1, 1.1)
+    a0.set_ylim(-0.1, 1.1)
+    show_sheet(img, sheet, index, ax=a1, numbers=sheet.count <= 36)
+    corners = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=float)
+    final = sheet.uv_transform(corners, index)
+    for c, f in zip(corners, final):
+        a0.annotate(f"({c[0]:g},{c[1]:g})", c, fontsize=8, color="navy", ha="center",
+                    xytext=(0, -11 if c[1] == 0 else 5), textcoords="offset points")
+        fig.add_artist(ConnectionPatch(xyA=c, coordsA=a0.transData, xyB=f, coordsB=a1.transData, color="crimson",
+                                       lw=0.8, ls="--", alpha=0.8))
+    a1.set_title(f"uvFinal = uv * {np.round(sheet.uv_scale, 4).tolist()} + {np.round(sheet.uv_offset(index), 4).tolist()}",
+                 fontsize=10)
+    if credit:
+        fig.text(0.01, 0.01, credit, fontsize=7, color="0.35")
+    fig.tight_layout()
+    return fig
+
+
+def show_strip(asset, sheet: SpriteSheet | None = None, frames=None, controller: KeyframeController | None = None,
+               dt: float | None = None, figsize=None):
+    """A film strip: the frames of a sequence side by side, or the frames a controller shows at steps of ``dt``.
+
+    Parameters
+    ----------
+    frames : sequence of int, optional
+        Cell indices; default: every frame of the sheet (at most 16).
+    controller : KeyframeController, optional
+        When given with ``dt``, the strip shows ``frames[controller.current]`` after each of
+        ``len(frames)`` updates, labelled with the time (a copy is used; the controller is untouched).
+    """
+    img, sheet, credit = _unpack(asset, sheet)
+    frames = list(range(min(sheet.count, 16))) if frames is None else [int(f) for f in frames]
+    shown, labels = frames, [f"frame {f}" for f in frames]
+    if controller is not None and dt is not None:
+        c = KeyframeController(controller.durations, controller.mode, controller.rate).seek(controller.time)
+        n = max(len(frames), 8)
+        shown, labels = [], []
+        for k in range(n):
+            shown.append(frames[c.current % len(frames)])
+            labels.append(f"t={k * dt:.2f}s\ncell {shown[-1]}")
+            c.update(dt)
+    n = len(shown)
+    fig, axes = _subplots(1, n, figsize=figsize or (min(1.4 * n, 16), 1.9), squeeze=False)
+    for a, f, lab in zip(axes[0], shown, labels):
+        a.imshow(sheet.plane_image(img, f), interpolation="nearest")
+        a.set_title(lab, fontsize=8)
+        a.set_xticks([])
+        a.set_yticks([])
+    if credit:
+        fig.text(0.01, 0.0, credit, fontsize=7, color="0.35")
+    fig.tight_layout()
+    return fig
+
+
+def show_controller_modes(durations, dt: float = 0.02, duration: float | None = None, rate: float = 1.0,
+                          figsize=(9, 3.2)):
+    """``current + param`` over time for the three modes, from a controller updated every ``dt`` seconds."""
+    total = float(np.sum(durations))
+    duration = 2.5 * total if duration is None else duration
+    steps = int(np.ceil(duration / dt))
+    fig, ax = _subplots(figsize=figsize)
+    for mode, style in zip(MODES, ("-", "--", ":")):
+        c = KeyframeController(durations, mode, rate)
+        t, y = [0.0], [c.current + c.param]
+        for k in range(steps):
+            c.update(dt)
+            value = c.current + c.param
+            if value < y[-1] - 0.5 * len(durations) and c.rate > 0 or value > y[-1] + 0.5 * len(durations) and c.rate < 0:
+                t.append(np.nan)  # break the line where a loop wraps around
+                y.append(np.nan)
+            t.append((k + 1) * dt)
+            y.append(value)
+        ax.plot(t, y, style, lw=2, label=mode)
+    for b in np.cumsum(durations)[:-1]:
+        ax.axhline(np.searchsorted(np.cumsum(durations), b, side="right"), color="0.85", lw=0.8, zorder=0)
+    ax.set_xlabel("time played (s)" + (f", rate {rate:g}" if rate != 1 else ""))
+    ax.set_ylabel("current + param")
+    ax.set_yticks(range(len(durations) + 1))
+    ax.legend(loc="upper left", fontsize=8)
+    ax.set_title(f"keyframe controller, durations {[round(float(d), 3) for d in durations]} s", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def show_interpolation(keys2d=None, samples: int = 200, figsize=(10, 4.2)):
+    """Lerp versus Catmull-Rom through the same closed loop of 4 key points, side by side.
+
+    Left: the paths in the plane (lerp turns sharply at every key; Catmull-Rom passes through the keys
+    smoothly, each point influenced by 4 keys). Right: the x coordinate against the key parameter.
+    """
+    keys = np.array([[0.0, 0.0], [1.0, 0.9], [2.2, 0.2], [1.1, -0.8]]) if keys2d is None else np.asarray(keys2d, float)
+    k = len(keys)
+    s = np.linspace(0, k, samples * k // 4 + 1)
+    lin = sample_keys(keys, s, "linear")
+    cr = sample_keys(keys, s, "catmull-rom")
+    fig, (a0, a1) = _subplots(1, 2, figsize=figsize)
+    a0.plot(lin[:, 0], lin[:, 1], "--", color="tab:gray", lw=2, label="lerp (2 influences)")
+    a0.plot(cr[:, 0], cr[:, 1], color="tab:blue", lw=2, label="Catmull-Rom (4 influences)")
+    a0.plot(keys[:, 0], keys[:, 1], "o", color="crimson", ms=8, zorder=5)
+    for i, p in enumerate(keys):
+        a0.annotate(f"key {i}", p, xytext=(6, 6), textcoords="offset points", fontsize=9)
+    i = 1  # tangent at key 1: (p2 - p0) / 2
+    tan = (keys[(i + 1) % k] - keys[(i - 1) % k]) / 2
+    a0.annotate("", keys[i] + 0.5 * tan, keys[i], arrowprops=dict(arrowstyle="-|>", color="tab:blue", lw=1.5))
+    a0.text(*(keys[i] + 0.5 * tan), "  tangent (p2-p0)/2", fontsize=8, color="tab:blue")
+    a0.set_aspect("equal")
+    a0.legend(fontsize=8, loc="lower left")
+    a0.set_title("4 key poses on a loop", fontsize=10)
+    a1.plot(s, lin[:, 0], "--", color="tab:gray", lw=2, label="lerp")
+    a1.plot(s, cr[:, 0], color="tab:blue", lw=2, label="Catmull-Rom")
+    a1.plot(np.arange(k + 1), np.append(keys[:, 0], keys[0, 0]), "o", color="crimson")
+    a1.set_xlabel("key parameter s = current + param")
+    a1.set_ylabel("x")
+    a1.legend(fontsize=8)
+    a1.set_title("one channel over the loop: kinks vs smooth", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def _affine2d(W: np.ndarray):
+    from matplotlib.transforms import Affine2D
+
+    return Affine2D(np.array([[W[0, 0], W[0, 1], W[0, 3]], [W[1, 0], W[1, 1], W[1, 3]], [0, 0, 1]]))
+
+
+def show_rig(rig: CutoutRig, s: float | None = None, ax=None, joints: bool = True, planes: bool = False,
+             title: str | None = None, figsize=(4, 5)):
+    """The cut-out rig: every part's current sprite cell on its plane (imshow with the part's affine world matrix).
+
+    Parameters
+    ----------
+    s : float, optional
+        Key parameter of the skeleton pose; default: the skeleton controller's.
+    joints : bool
+        Draw the joints and the bones between them.
+    planes : bool
+        Outline each plane.
+    """
+    fig, ax = _axes(ax, figsize)
+    W = rig.part_world_matrices(s)
+    frames = rig.part_frames()
+    order = np.argsort([p.depth for p in rig.parts], kind="stable")
+    for i in order:
+        part = rig.parts[i]
+        cell = part.sheet.plane_image(part.image, frames[i])
+        im = ax.imshow(cell, extent=(0, 1, 0, 1), interpolation="nearest", zorder=2 + 0.01 * i)
+        im.set_transform(_affine2d(W[i]) + ax.transData)
+        if planes:
+            c = rig.part_corners(s)[i]
+            ax.plot(*np.vstack([c, c[:1]]).T, color="0.5", lw=0.7, zorder=10)
+    K = rig.world_matrices(s)
+    pts = K[:, :2, 3]
+    if joints:
+        for j, p in enumerate(rig.hierarchy.parents):
+            if p >= 0:
+                ax.plot(*pts[[p, j]].T, color="crimson", lw=1.2, zorder=20)
+        ax.plot(pts[:, 0], pts[:, 1], "o", color="crimson", ms=4, zorder=21)
+    corners = rig.part_corners(s).reshape(-1, 2)
+    lo, hi = np.minimum(corners.min(0), pts.min(0)), np.maximum(corners.max(0), pts.max(0))
+    pad = 0.08 * (hi - lo).max()
+    ax.set_xlim(lo[0] - pad, hi[0] + pad)
+    ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.set_title(title if title is not None else f"{rig.name}: pose s = {rig.pose_parameter if s is None else s:.2f}",
+                 fontsize=9)
+    return fig
+
+
+def show_rig_poses(rig: CutoutRig, values=None, figsize=None):
+    """The rig at several key parameters side by side (default: its key poses 0, 1, ..., k-1)."""
+    values = list(range(rig.key_poses.shape[0])) if values is None else list(values)
+    fig, axes = _subplots(1, len(values), figsize=figsize or (2.6 * len(values), 3.4), squeeze=False)
+    for a, s in zip(axes[0], values):
+        show_rig(rig, s=s, ax=a, title=f"s = {s:g}")
+    fig.tight_layout()
+    return fig
+
+
+def show_channel_roles(rig: CutoutRig, key: int = 1, figsize=(10, 3.6)):
+    """Why joints rotate, translate *and* scale: key pose ``key`` built up one channel kind at a time.
+
+    Panels: the rest (key 0 translations, no rotation, unit scale); rotations only; rotations and
+    translations (the hip bob and the head nod); everything, including scale (the torso squash).
+    """
+    k0, kk = rig.key_poses[0], rig.key_poses[key]
+    rest = k0.copy()
+    rest[:, 2], rest[:, 3:] = 0.0, 1.0
+    rot = rest.copy()
+    rot[:, 2] = kk[:, 2]
+    rot_t = rot.copy()
+    rot_t[:, :2] = kk[:, :2]
+    full = kk.copy()
+    variants = [("rest", rest), ("rotate", rot), ("rotate + translate", rot_t), ("rotate + translate + scale", full)]
+    fig, axes = _subplots(1, 4, figsize=figsize)
+    saved = rig.key_poses
+    try:
+        for a, (label, pose) in zip(axes, variants):
+            rig.key_poses = np.repeat(pose[None], saved.shape[0], axis=0)
+            show_rig(rig, s=0.0, ax=a, title=label)
+    finally:
+        rig.key_poses = saved
+    lims = np.array([[*a.get_xlim(), *a.get_ylim()] for a in axes])
+    for a in axes:
+        a.set_xlim(lims[:, 0].min(), lims[:, 1].max())
+        a.set_ylim(lims[:, 2].min(), lims[:, 3].max())
+    fig.suptitle(f"key pose {key}, one kind of channel at a time", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def show_gbot(scene: GodotScene, atlas: np.ndarray, animation: str | None = None, time: float = 0.0, ax=None,
+              bones: bool = True, credit: str = "", figsize=(4, 5)):
+    """The Godot gBot cut-out: every sub-polygon of every part drawn from the atlas with its own affine map.
+
+    Each sub-polygon's affine map is the least-squares fit from its atlas (uv) coordinates to its
+    skinned positions; for sub-polygons bound rigidly to one bone it is exactly that bone's S = K B.
+    Godot's y axis points down, so the axes are flipped.
+    """
+    fig, ax = _axes(ax, figsize)
+    from matplotlib.patches import Polygon as MplPolygon
+    from matplotlib.transforms import Affine2D
+
+    allpts = []
+    for part in scene.parts:
+        posed = scene.part_vertices(part.name, animation, time)
+        allpts.append(posed)
+        for sub in part.polygons:
+            uv, xy = part.uv[sub], posed[sub]
+            A = np.c_[uv, np.ones(len(sub))]
+            M, *_ = np.linalg.lstsq(A, xy, rcond=None)  # (3, 2): xy = [u v 1] M
+            x0, y0 = np.floor(uv.min(0)).astype(int)
+            x1, y1 = np.ceil(uv.max(0)).astype(int)
+            x0, y0 = max(x0, 0), max(y0, 0)
+            crop = atlas[y0:y1, x0:x1]
+            if crop.size == 0:
+                continue
+            tr = Affine2D(np.array([[M[0, 0], M[1, 0], M[2, 0]], [M[0, 1], M[1, 1], M[2, 1]], [0, 0, 1]])) + ax.transData
+            im = ax.imshow(crop, extent=(x0, x1, y1, y0), interpolation="bilinear", zorder=2)
+            im.set_transform(tr)
+            clip = MplPolygon(uv, closed=True, transform=tr)
+            im.set_clip_path(clip)
+    if bones:
+        K = scene.pose_world(animation, time)
+        pts = K[:, :2, 3]
+        for j, p in enumerate(scene.hierarchy.parents):
+            if p >= 0:
+                ax.plot(*pts[[p, j]].T, color="crimson", lw=1.2, zorder=20)
+        ax.plot(pts[:, 0], pts[:, 1], "o", color="crimson", ms=3, zorder=21)
+    allpts = np.vstack(allpts)
+    lo, hi = allpts.min(0), allpts.max(0)
+    pad = 0.05 * (hi - lo).max()
+    ax.set_xlim(lo[0] - pad, hi[0] + pad)
+    ax.set_ylim(hi[1] + pad, lo[1] - pad)  # y down
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.set_title(f"gBot: {animation or 'scene pose'}" + (f", t = {time:.2f} s" if animation else ""), fontsize=9)
+    if credit:
+        ax.text(0, -0.02, credit, transform=ax.transAxes, fontsize=6, color="0.35", va="top", wrap=True)
+    return fig
+
+
+def show_images(images, titles=(), figsize=None):
+    """Images side by side with titles (e.g. the same plane sampled two ways)."""
+    n = len(images)
+    fig, axes = _subplots(1, n, figsize=figsize or (2.2 * n, 2.5), squeeze=False)
+    for a, img, title in zip(axes[0], images, list(titles) + [""] * n):
+        a.imshow(img, interpolation="nearest")
+        a.set_title(title, fontsize=9)
+        a.set_xticks([])
+        a.set_yticks([])
+    fig.tight_layout()
+    return fig
+
+
+def show_gbot_poses(scene: GodotScene, atlas: np.ndarray, poses=((None, 0.0), ("walk", 0.6), ("run", 0.3)),
+                    credit: str = "", figsize=None):
+    """gBot in several ``(animation, time)`` poses side by side (``None``: the pose saved in the scene)."""
+    fig, axes = _subplots(1, len(poses), figsize=figsize or (3.4 * len(poses), 4.6), squeeze=False)
+    for ax, (anim, t) in zip(axes[0], poses):
+        show_gbot(scene, atlas, anim, t, ax=ax)
+    if credit:
+        fig.text(0.01, 0.01, credit, fontsize=7, color="0.35")
+    return fig

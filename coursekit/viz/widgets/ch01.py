@@ -1,3 +1,159 @@
-"""Interactive app of chapter 01."""
+"""Interactive app of chapter 01: a sprite player.
 
-__all__: list[str] = []
+A keyframe controller chooses the cell; the app draws the plane (rasterized through the shader line
+``uv * scale + offset``) next to the sheet with the chosen cell's UV rectangle. Controls: an
+``ipywidgets.Play`` that calls ``controller.update(dt)`` on every tick, a frame slider (moves the
+playhead to the start of a frame, and follows it while playing), a mode dropdown and a rate slider
+(negative plays backwards). The figure is a PNG in an ``ipywidgets.Image``, so it works without an
+interactive matplotlib backend and when executed headless.
+"""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+
+from ...animation import MODES, KeyframeController
+
+__all__ = ["SpritePlayer", "sprite_player", "sprite_player_figure"]
+
+
+def _png(fig, dpi: int) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    return buf.getvalue()
+
+
+def sprite_player_figure(asset, frames, controller: KeyframeController, origin: str = "bottom-left"):
+    """The player's figure: the plane showing the current cell, and the sheet with that cell's UV rectangle."""
+    from matplotlib.figure import Figure
+
+    from ..sprites import show_sheet
+
+    cell = frames[controller.current]
+    fig = Figure(figsize=(8.4, 3.9))
+    fig.subplots_adjust(left=0.06, right=0.98, bottom=0.12, top=0.9, wspace=0.25)
+    a0, a1 = fig.subplots(1, 2, gridspec_kw=dict(width_ratios=(1, 1.3)))
+    a0.imshow(asset.sheet.plane_image(asset.image, cell), extent=(0, 1, 0, 1), interpolation="nearest")
+    a0.set_xlim(-0.05, 1.05)
+    a0.set_ylim(-0.05, 1.05)
+    a0.set_title(f"plane: keyframe {controller.current} -> cell {cell}", fontsize=10)
+    a0.set_xlabel("u")
+    a0.set_ylabel("v")
+    show_sheet(asset, index=cell, origin=origin, ax=a1, numbers=asset.sheet.count <= 36)
+    return fig
+
+
+class SpritePlayer:
+    """Play a sprite sequence with a keyframe controller.
+
+    Parameters
+    ----------
+    asset : SheetAsset, optional
+        Default: the built-in walk cycle.
+    frames : sequence of int, optional
+        Cells of the sequence (default: the asset's first sequence).
+    durations : float or sequence of float
+        Seconds per keyframe.
+    interval : int
+        Milliseconds between Play ticks; each tick is ``update(interval / 1000)``.
+
+    Attributes
+    ----------
+    controller : KeyframeController
+    play, frame, mode, rate : ipywidgets
+    image : ipywidgets.Image
+    widget : ipywidgets.VBox
+    """
+
+    def __init__(self, asset=None, frames=None, durations=0.1, interval: int = 100, dpi: int = 66):
+        import ipywidgets as W
+
+        from ...data import walk_cycle_sheet
+
+        self.asset = walk_cycle_sheet() if asset is None else asset
+        if frames is None:
+            frames = next(iter(self.asset.sequences.values())) if self.asset.sequences else range(self.asset.sheet.count)
+        self.frames = [int(f) for f in frames]
+        d = np.broadcast_to(np.asarray(durations, dtype=float), (len(self.frames),))
+        self.controller = KeyframeController(d.tolist(), "loop")
+        self.interval = int(interval)
+        self.dpi = dpi
+        self.play = W.Play(value=0, min=0, max=10**9, step=1, interval=self.interval, description="play")
+        self.frame = W.IntSlider(value=0, min=0, max=len(self.frames) - 1, description="keyframe")
+        self.mode = W.Dropdown(options=list(MODES), value="loop", description="mode")
+        self.rate = W.FloatSlider(value=1.0, min=-3.0, max=3.0, step=0.25, description="rate")
+        self.origin = W.Dropdown(options=["bottom-left", "top-left"], value="bottom-left", description="v origin")
+        self.readout = W.HTML()
+        self.image = W.Image(format="png")
+        self._last_tick = 0
+        self._following = False
+        self.play.observe(self._on_tick, names="value")
+        self.frame.observe(self._on_frame, names="value")
+        self.mode.observe(self._on_mode, names="value")
+        self.rate.observe(self._on_rate, names="value")
+        self.origin.observe(lambda _c: self.redraw(), names="value")
+        self.widget = W.VBox([W.HBox([self.play, self.frame, self.mode]), W.HBox([self.rate, self.origin]),
+                              self.readout, self.image])
+        self.redraw()
+
+    def step(self, dt: float) -> None:
+        """Advance the controller by ``dt`` seconds (times the rate) and redraw."""
+        self.controller.update(dt)
+        self._follow()
+        self.redraw()
+
+    def _follow(self) -> None:
+        self._following = True
+        try:
+            self.frame.value = self.controller.current
+        finally:
+            self._following = False
+
+    def redraw(self) -> None:
+        from ...sprites import SpriteSheet  # noqa: F401  (documentation link only)
+
+        c = self.controller
+        cell = self.frames[c.current]
+        off = self.asset.sheet.uv_offset(cell, self.origin.value)
+        fig = sprite_player_figure(self.asset, self.frames, c, self.origin.value)
+        self.image.value = _png(fig, self.dpi)
+        self.readout.value = (
+            f"<code>t = {c.time:.3f} s &nbsp; current = {c.current} &nbsp; param = {c.param:.2f} &nbsp; "
+            f"cell = {cell} &nbsp; uvOffset = ({off[0]:.4f}, {off[1]:.4f}) &nbsp; uvScale = "
+            f"({self.asset.sheet.uv_scale[0]:.4f}, {self.asset.sheet.uv_scale[1]:.4f})</code>"
+        )
+
+    def _on_tick(self, change) -> None:
+        ticks = change["new"] - self._last_tick
+        self._last_tick = change["new"]
+        if ticks > 0:
+            self.step(ticks * self.interval / 1000.0)
+
+    def _on_frame(self, change) -> None:
+        if self._following:
+            return
+        self.controller.seek(float(sum(self.controller.durations[: change["new"]])))
+        self.redraw()
+
+    def _on_mode(self, change) -> None:
+        self.controller.mode = change["new"]
+        self.redraw()
+
+    def _on_rate(self, change) -> None:
+        self.controller.rate = change["new"]
+
+    def _repr_mimebundle_(self, **kwargs):
+        return self.widget._repr_mimebundle_(**kwargs)
+
+
+def sprite_player(asset=None, frames=None, durations=0.1, interval: int = 100) -> SpritePlayer:
+    """Chapter 01's app: Play, a keyframe slider, a mode dropdown and a rate driving a sprite sheet.
+
+    Returns
+    -------
+    SpritePlayer
+        Display it as the last expression of a cell.
+    """
+    return SpritePlayer(asset, frames, durations, interval)

@@ -1,3 +1,149 @@
-"""Interactive app of chapter 03."""
+"""Interactive app of chapter 03: the current pose is combine(base pose, delta), in either meaning.
 
-__all__: list[str] = []
+The arm's base pose is bent (so that its joints' base rotations are not the identity). Sliders set a
+delta: a rotation of each joint (degrees about z) and a translation of the elbow (in metres). A toggle
+picks the meaning of *combine*:
+
+- **concatenate**: the delta acts in the joint's own base-pose frame, :math:`T_b R_b S_b\\,T_d R_d S_d`;
+- **add**: each channel on its own, :math:`t = t_b + t_d`, the translation in the parent's frame.
+
+The figure shows the base pose (grey, dashed), the current pose in the chosen mode (blue) and, faint,
+the other mode (orange): rotations agree, translations part. With every slider at 0 the delta is the
+identity and both give the base pose.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...hierarchy import Pose, combine
+from ...transforms import quat_from_axis_angle
+from ..skeleton import CURRENT_COLOR, Figure, OTHER_COLOR, _setup_view, draw_skeleton, figure_png, joint_positions
+
+__all__ = ["CombineApp", "combine_app", "combine_figure"]
+
+BENT_ARM_DEGREES = (20.0, 50.0, -30.0)
+
+
+def _bent_arm():
+    from ... import data
+
+    return data.arm(3, base_angles=np.radians(BENT_ARM_DEGREES))
+
+
+def combine_figure(skeleton, delta: Pose, mode: str = "concatenate", extent=None):
+    """The base pose, combine(base, delta, mode) and, faint, the other mode, in the front view.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    h, base = skeleton.hierarchy, skeleton.base_pose
+    other = "add" if mode == "concatenate" else "concatenate"
+    now, alt = combine(base, delta, mode), combine(base, delta, other)
+    fig = Figure(figsize=(5.6, 4.6), layout="constrained")
+    ax = fig.add_subplot(1, 1, 1)
+    draw_skeleton(ax, h, base, "front", color="0.6", linestyle="--", linewidth=1.5, label="base pose", zorder=1,
+                  markersize=4)
+    draw_skeleton(ax, h, alt, "front", color=OTHER_COLOR, linewidth=5, alpha=0.35, label=f"{other} (other mode)")
+    draw_skeleton(ax, h, now, "front", color=CURRENT_COLOR, label=f"{mode}", names=True, zorder=3, frames=True,
+                  frame_scale=0.15)
+    pts = np.concatenate([joint_positions(h, p) for p in (base, now, alt)] +
+                         ([np.asarray(extent)] if extent is not None else []))
+    _setup_view(ax, "front", pts)
+    ax.legend(loc="lower left", fontsize=8)
+    ax.set_title(f"current pose = combine(base, delta, '{mode}')", fontsize=10)
+    return fig
+
+
+class CombineApp:
+    """Delta sliders and a combine-mode toggle over a bent arm.
+
+    Attributes
+    ----------
+    sliders : dict of str to ipywidgets slider
+        ``"<joint> rot"`` in degrees, and ``"elbow dx"``, ``"elbow dy"`` in metres.
+    mode : ipywidgets.ToggleButtons
+        ``"concatenate"`` or ``"add"``.
+    image : ipywidgets.Image
+        The figure as PNG.
+    widget : ipywidgets.VBox
+    """
+
+    def __init__(self, skeleton=None, dpi: int = 72):
+        import ipywidgets as W
+
+        self.skeleton = _bent_arm() if skeleton is None else skeleton
+        self.dpi = dpi
+        h = self.skeleton.hierarchy
+        self.rot_joints = tuple(n for n in h.names if h.children(n))
+        self.move_joint = self.rot_joints[1] if len(self.rot_joints) > 1 else self.rot_joints[0]
+        reach = sum(self.skeleton.lengths) + 0.6
+        self._extent = np.array([[-reach, -reach, 0.0], [reach, reach, 0.0]])
+        style = {"description_width": "110px"}
+        self.sliders = {
+            f"{j} rot": W.IntSlider(value=0, min=-180, max=180, step=5, description=f"{j} rot (deg)", style=style,
+                                    layout=W.Layout(width="360px"))
+            for j in self.rot_joints
+        }
+        for axis in ("dx", "dy"):
+            self.sliders[f"{self.move_joint} {axis}"] = W.FloatSlider(
+                value=0.0, min=-0.6, max=0.6, step=0.05, description=f"{self.move_joint} {axis} (m)", style=style,
+                layout=W.Layout(width="360px"), readout_format=".2f")
+        self.mode = W.ToggleButtons(options=["concatenate", "add"], value="concatenate", description="combine:")
+        self.readout = W.HTML()
+        self.image = W.Image(format="png")
+        for s in self.sliders.values():
+            s.observe(self._on_change, names="value")
+        self.mode.observe(self._on_change, names="value")
+        self.widget = W.VBox([self.mode, *self.sliders.values(), self.readout, self.image])
+        self.redraw()
+
+    def delta(self) -> Pose:
+        """The delta pose the sliders describe."""
+        h = self.skeleton.hierarchy
+        d = Pose.identity(len(h))
+        for j in self.rot_joints:
+            d.rotation[h.index(j)] = quat_from_axis_angle([0.0, 0.0, 1.0], np.radians(self.sliders[f"{j} rot"].value))
+        k = h.index(self.move_joint)
+        d.translation[k, 0] = self.sliders[f"{self.move_joint} dx"].value
+        d.translation[k, 1] = self.sliders[f"{self.move_joint} dy"].value
+        return d
+
+    def redraw(self) -> None:
+        d = self.delta()
+        fig = combine_figure(self.skeleton, d, self.mode.value, extent=self._extent)
+        self.image.value = figure_png(fig, dpi=self.dpi)
+        base = self.skeleton.base_pose
+        cat, add = combine(base, d, "concatenate"), combine(base, d, "add")
+        k = self.skeleton.hierarchy.index(self.move_joint)
+        gap = float(np.linalg.norm(cat.translation[k] - add.translation[k]))
+        same_as_base = combine(base, d, self.mode.value).allclose(base)
+        self.readout.value = (
+            f"<code>{self.move_joint}</code> local translation: concatenate "
+            f"<code>{np.round(cat.translation[k, :2], 3).tolist()}</code>, add "
+            f"<code>{np.round(add.translation[k, :2], 3).tolist()}</code> (apart by {gap:.3f} m)"
+            + ("; the delta is the identity, so the current pose is the base pose" if same_as_base else "")
+        )
+
+    def _on_change(self, _change) -> None:
+        self.redraw()
+
+    def _repr_mimebundle_(self, **kwargs):
+        return self.widget._repr_mimebundle_(**kwargs)
+
+
+def combine_app(skeleton=None) -> CombineApp:
+    """Chapter 03's app: delta sliders, a concatenate/add toggle, and the base and current pose.
+
+    Parameters
+    ----------
+    skeleton : coursekit.data.Skeleton, optional
+        Default the built-in 3-link arm with its base pose bent by ``BENT_ARM_DEGREES``.
+
+    Returns
+    -------
+    CombineApp
+        Display it as the last expression of a cell.
+    """
+    return CombineApp(skeleton)

@@ -1,3 +1,184 @@
-"""Interactive app of chapter 04."""
+"""Interactive app of chapter 04: bend a few joints and watch K, B and S = K B.
 
-__all__: list[str] = []
+Each slider sets one joint's delta rotation (degrees, about the joint's local z). On every change the
+app runs the slides' update loop on a :class:`coursekit.HierarchyState` (base + delta, convert, FK,
+S = K B) and redraws one figure: the skeleton's base pose (grey, dashed) under its current pose, the
+distance of every skinning matrix from the identity, and the skinning matrix of one chosen joint. At
+the base pose (every slider at 0) all of S is the identity.
+
+The figure is a PNG in an ``ipywidgets.Image``, so the app also works where no interactive matplotlib
+backend is installed, and a test can compare the image bytes before and after moving a slider.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from ...hierarchy import HierarchyState, Pose
+from ...transforms import quat_from_axis_angle
+from ..skeleton import (
+    Figure,
+    _VIEWS,
+    _setup_view,
+    draw_matrix,
+    draw_skeleton,
+    figure_png,
+    identity_deviation,
+    joint_positions,
+    plot_identity_deviation,
+)
+
+__all__ = ["BindPoseApp", "bind_pose_app", "bind_pose_figure"]
+
+_DEFAULT_JOINTS = {
+    "humanoid": ("l_shoulder", "l_elbow", "r_shoulder", "r_elbow", "l_hip"),
+}
+
+
+def bind_pose_figure(state: HierarchyState, show: str | int | None = None, view: str = "front", extent=None):
+    """The app's figure for a solved state: base and current pose, ||S_n - I|| per joint, one S_n.
+
+    Parameters
+    ----------
+    state : HierarchyState
+        After :meth:`HierarchyState.update`.
+    show : str or int, optional
+        The joint whose skinning matrix is printed, default the one farthest from the identity.
+    view : str
+        Skeleton view, see :mod:`coursekit.viz.skeleton`.
+    extent : (m, 3) float, optional
+        Points the skeleton view must contain (keeps the axes still while sliders move).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    h = state.hierarchy
+    base = state.pose_set.base_pose
+    S = state.skinning_matrices
+    dev = identity_deviation(S)
+    k = int(np.argmax(dev)) if show is None else h.index(show)
+    fig = Figure(figsize=(11.0, 3.9), layout="constrained")
+    grid = fig.add_gridspec(1, 3, width_ratios=[1.2, 1.3, 1.0])
+    ax = fig.add_subplot(grid[0, 0])
+    draw_skeleton(ax, h, base, view, color="0.6", linestyle="--", linewidth=1.5, label="base pose", zorder=1,
+                  markersize=4)
+    draw_skeleton(ax, h, state.world_transforms, view, label="current pose")
+    p = joint_positions(h, state.world_transforms)
+    ax.plot(*p[k, list(_VIEWS[view][:2])], marker="o", markersize=11, markerfacecolor="none",
+            markeredgecolor="tab:red", linestyle="none")
+    pts = np.concatenate([p, joint_positions(h, base)] + ([np.asarray(extent)] if extent is not None else []))
+    _setup_view(ax, view, pts)
+    ax.legend(loc="lower right", fontsize=7)
+    ax.set_title("base pose and current pose", fontsize=10)
+    plot_identity_deviation(S, h.names, ax=fig.add_subplot(grid[0, 1]), ymax=max(4.0, 1.1 * float(dev.max())))
+    draw_matrix(fig.add_subplot(grid[0, 2]), S[k], f"S of {h.names[k]}")
+    return fig
+
+
+class BindPoseApp:
+    """Sliders for a few joints' delta rotations driving a HierarchyState and its figure.
+
+    Attributes
+    ----------
+    state : HierarchyState
+    sliders : dict of joint name to ipywidgets.IntSlider
+        Delta rotation about the joint's local z, in degrees.
+    image : ipywidgets.Image
+        The figure as PNG; its ``value`` changes on every redraw.
+    widget : ipywidgets.VBox
+        What the notebook displays.
+    """
+
+    def __init__(self, skeleton=None, joints: Sequence[str] | None = None, view: str = "front", dpi: int = 72):
+        import ipywidgets as W
+
+        from ... import data
+
+        self.skeleton = data.humanoid() if skeleton is None else skeleton
+        h = self.skeleton.hierarchy
+        if joints is None:
+            joints = _DEFAULT_JOINTS.get(self.skeleton.name, tuple(n for n in h.names if h.children(n))[:4])
+        self.joints = tuple(h.names[h.index(j)] for j in joints)
+        self.view = view
+        self.dpi = dpi
+        self.state = HierarchyState(h, self.skeleton.pose_set())
+        # the reach of the skeleton, so the view does not jump while sliders move
+        r = float(np.max(np.linalg.norm(joint_positions(h, self.skeleton.base_pose) -
+                                        joint_positions(h, self.skeleton.base_pose)[0], axis=1)))
+        c = joint_positions(h, self.skeleton.base_pose)[0]
+        self._extent = np.array([c - r, c + r])
+        style = {"description_width": "90px"}
+        self.sliders = {
+            j: W.IntSlider(value=0, min=-180, max=180, step=5, description=f"{j} (deg)", style=style,
+                           continuous_update=True, layout=W.Layout(width="340px"))
+            for j in self.joints
+        }
+        self.show = W.Dropdown(options=["farthest from I", *h.names], value="farthest from I", description="show S of",
+                               style=style, layout=W.Layout(width="300px"))
+        self.reset = W.Button(description="base pose (all 0)", layout=W.Layout(width="160px"))
+        self.readout = W.HTML()
+        self.image = W.Image(format="png")
+        for s in self.sliders.values():
+            s.observe(self._on_change, names="value")
+        self.show.observe(self._on_change, names="value")
+        self.reset.on_click(self._on_reset)
+        controls = W.VBox([*self.sliders.values(), W.HBox([self.show, self.reset])])
+        self.widget = W.VBox([controls, self.readout, self.image])
+        self.redraw()
+
+    def delta(self) -> Pose:
+        """The delta pose the sliders describe."""
+        d = Pose.identity(len(self.skeleton))
+        h = self.skeleton.hierarchy
+        for j, s in self.sliders.items():
+            d.rotation[h.index(j)] = quat_from_axis_angle([0.0, 0.0, 1.0], np.radians(s.value))
+        return d
+
+    def redraw(self) -> None:
+        """Run the update loop for the sliders' delta and redraw the figure."""
+        self.state.update(self.delta())
+        show = None if self.show.value == "farthest from I" else self.show.value
+        fig = bind_pose_figure(self.state, show, self.view, extent=self._extent)
+        self.image.value = figure_png(fig, dpi=self.dpi)
+        dev = identity_deviation(self.state.skinning_matrices)
+        moved = [n for n, d in zip(self.skeleton.names, dev) if d > 1e-9]
+        self.readout.value = (
+            f"<code>max ||S - I|| = {dev.max():.3f}</code>; joints whose S is not the identity: "
+            f"{', '.join(moved) if moved else 'none (base pose: every S = I)'}"
+        )
+
+    def _on_change(self, _change) -> None:
+        self.redraw()
+
+    def _on_reset(self, _button) -> None:
+        for s in self.sliders.values():
+            s.unobserve(self._on_change, names="value")
+            s.value = 0
+            s.observe(self._on_change, names="value")
+        self.redraw()
+
+    def _repr_mimebundle_(self, **kwargs):
+        return self.widget._repr_mimebundle_(**kwargs)
+
+
+def bind_pose_app(skeleton=None, joints: Sequence[str] | None = None, view: str = "front") -> BindPoseApp:
+    """Chapter 04's app: sliders for a few joints' delta rotations, the base and current pose, and S.
+
+    Parameters
+    ----------
+    skeleton : coursekit.data.Skeleton, optional
+        Default the built-in humanoid.
+    joints : sequence of str, optional
+        Joints that get a slider (default: both shoulders and elbows and the left hip).
+    view : str
+        ``"front"`` or ``"side"``.
+
+    Returns
+    -------
+    BindPoseApp
+        Display it as the last expression of a cell.
+    """
+    return BindPoseApp(skeleton, joints, view)

@@ -1,3 +1,215 @@
-"""Interactive app of chapter 06."""
+"""Interactive app of chapter 06 (and, with a rigid default, of chapter 05): a skinned character, live.
 
-__all__: list[str] = []
+Choose the animation, scrub its time or press Play, pick the joint whose weights colour the mesh (the
+slides' "paint skin weights" view), and switch between rigid bind, linear blend skinning and (once
+chapter 09's code is there) dual quaternion skinning.
+
+Every frame runs the slides' loop -- sample the pose, FK (K), S = K B, the weighted sums -- then writes
+the new points into the scene that was built once (:class:`coursekit.viz.SkinnedScene`), renders it off
+screen and shows the frame as a JPEG in an ``ipywidgets.Image``. Nothing is rebuilt per frame, and the
+same code runs in JupyterLab, under nbval and headless. The readout shows how long skinning and
+drawing took, so you can see that the skinning itself is the cheap part.
+"""
+
+from __future__ import annotations
+
+import io
+import time as _time
+
+import numpy as np
+
+from ...assets import SkinnedAsset
+from ..skinning import SkinnedScene
+
+__all__ = ["SkinningApp", "weighted_skinning_app", "default_character"]
+
+_METHOD_LABELS = {"rigid": "rigid bind", "lbs": "linear blend", "dqs": "dual quaternion"}
+
+
+def default_character() -> SkinnedAsset:
+    """CesiumMan from the course data where it can be had (local folder or download), else the built-in character."""
+    from ... import data
+
+    try:
+        return data.load("CesiumMan")
+    except Exception:  # no data folder and no network: the procedural character is always there
+        return data.character()
+
+
+def _methods(allowed) -> list[str]:
+    from ... import skinning as sk
+
+    out = [m for m in allowed if m != "dqs" or hasattr(sk, "dqs")]
+    return out
+
+
+def _jpeg(rgb: np.ndarray, quality: int = 85) -> bytes:
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(rgb)).save(buf, format="JPEG", quality=quality)
+    return buf.getvalue()
+
+
+class SkinningApp:
+    """Animation, time, Play, weights joint and skinning method driving one in-place :class:`SkinnedScene`.
+
+    Parameters
+    ----------
+    asset : SkinnedAsset, optional
+        Default: :func:`default_character`.
+    method : {"lbs", "rigid", "dqs"}
+    joint : int or str, optional
+        Whose weights colour the mesh; default the joint with the most vertices under it.
+    methods : sequence of str
+        The methods offered ("dqs" only when :func:`coursekit.skinning.dqs` exists).
+    backend : {"auto", "pyvista", "matplotlib"}
+    size : (int, int)
+        Pixels of the view.
+    fps : int
+        Frames per second of Play.
+
+    Attributes
+    ----------
+    scene : SkinnedScene
+    timings : dict
+        Milliseconds of the last frame: ``skin`` (pose, FK, S = K B, skinning), ``draw`` (points into
+        the scene and render), ``encode`` (JPEG), ``total``.
+    widget : ipywidgets.VBox
+    """
+
+    def __init__(self, asset: SkinnedAsset | None = None, method: str = "lbs", joint=None,
+                 methods=("rigid", "lbs", "dqs"), backend: str = "auto", size=(560, 440), fps: int = 20):
+        import ipywidgets as W
+
+        self.asset = default_character() if asset is None else asset
+        self.methods = _methods(methods)
+        if method not in self.methods:
+            method = self.methods[0]
+        names = self.asset.hierarchy.names
+        joints = sorted({int(j) for s in self.asset.skins for j in s.joints})
+        if joint is None:
+            counts = {j: sum(float(np.sum(w > 0.5)) for w in _weights_of(self.asset, j)) for j in joints}
+            joint = max(counts, key=counts.get) if counts else 0
+        joint = self.asset.hierarchy.index(joint)
+        clips = [c.name for c in self.asset.animations]
+        self.fps = int(fps)
+        style = {"description_width": "80px"}
+        self.animation = W.Dropdown(options=clips or ["(base pose)"], description="animation", style=style,
+                                    layout=W.Layout(width="260px"))
+        duration = self._duration()
+        self.time = W.FloatSlider(value=0.0, min=0.0, max=max(duration, 1e-3), step=1.0 / self.fps, description="time (s)",
+                                  readout_format=".2f", style=style, continuous_update=True, layout=W.Layout(width="420px"))
+        self.play = W.Play(value=0, min=0, max=max(int(round(duration * self.fps)), 1), step=1,
+                           interval=int(1000 / self.fps), description="play", show_repeat=True, repeat=True)
+        self.joint = W.Dropdown(options=[(names[j], j) for j in joints], value=joint, description="weights of",
+                                style=style, layout=W.Layout(width="260px"))
+        self.method = W.ToggleButtons(options=[(_METHOD_LABELS[m], m) for m in self.methods], value=method,
+                                      description="skinning", style={"description_width": "80px", "button_width": "120px"})
+        self.xray = W.Checkbox(value=False, description="x-ray (see the skeleton)", indent=False)
+        self.readout = W.HTML()
+        self.image = W.Image(format="jpeg", layout=W.Layout(width=f"{size[0]}px"))
+        credit = self.asset.attribution or "coursekit's own procedural asset"
+        self.credit = W.HTML(f"<small>{self.asset.name}: {credit}</small>")
+        self.scene = SkinnedScene(self.asset, self._clip(), 0.0, method, joint, backend=backend, window_size=size,
+                                  title=None)
+        self.timings: dict = {}
+        self.history: list[dict] = []
+        self.animation.observe(self._on_animation, names="value")
+        self.time.observe(self._on_change, names="value")
+        self.play.observe(self._on_play, names="value")
+        self.joint.observe(self._on_change, names="value")
+        self.method.observe(self._on_change, names="value")
+        self.xray.observe(self._on_xray, names="value")
+        self.widget = W.VBox([
+            W.HBox([self.animation, self.joint]),
+            W.HBox([self.play, self.time]),
+            W.HBox([self.method, self.xray]),
+            self.image,
+            self.readout,
+            self.credit,
+        ])
+        self.redraw()
+
+    # -- state ----------------------------------------------------------------------------------------
+
+    def _clip(self):
+        return None if not self.asset.animations else self.animation.value
+
+    def _duration(self) -> float:
+        if not self.asset.animations:
+            return 0.0
+        return float(self.asset.animation(self.animation.value).duration)
+
+    def redraw(self) -> dict:
+        """Skin and draw the current frame; returns :attr:`timings` (milliseconds)."""
+        t0 = _time.perf_counter()
+        tm = self.scene.update(animation=self._clip(), time=self.time.value, method=self.method.value,
+                               joint=self.joint.value, render_now=False)
+        t1 = _time.perf_counter()
+        rgb = self.scene.screenshot()  # renders once
+        t2 = _time.perf_counter()
+        self.image.value = _jpeg(rgb)
+        t3 = _time.perf_counter()
+        self.timings = {
+            "skin": 1e3 * tm["skin"],
+            "draw": 1e3 * (tm["draw"] + t2 - t1),
+            "encode": 1e3 * (t3 - t2),
+            "total": 1e3 * (t3 - t0),
+        }
+        self.history.append(self.timings)
+        n = self.asset.vertex_count
+        self.readout.value = (
+            f"<code>{n:,} vertices, {_METHOD_LABELS[self.method.value]}: skin {self.timings['skin']:.1f} ms, "
+            f"draw {self.timings['draw']:.1f} ms, image {self.timings['encode']:.1f} ms "
+            f"({self.scene.backend})</code>"
+        )
+        return self.timings
+
+    def frame_times(self) -> dict:
+        """Median milliseconds per frame over the frames drawn so far (``skin``, ``draw``, ``encode``, ``total``)."""
+        if not self.history:
+            return {}
+        return {k: float(np.median([h[k] for h in self.history])) for k in self.history[0]}
+
+    # -- events ---------------------------------------------------------------------------------------
+
+    def _on_change(self, _change) -> None:
+        self.redraw()
+
+    def _on_xray(self, change) -> None:
+        self.scene.set_xray(change["new"])
+        self.redraw()
+
+    def _on_play(self, change) -> None:
+        self.time.value = min(change["new"] / self.fps, self.time.max)  # triggers the redraw
+
+    def _on_animation(self, _change) -> None:
+        d = self._duration()
+        self.time.unobserve(self._on_change, names="value")
+        self.time.max = max(d, 1e-3)
+        self.time.value = 0.0
+        self.time.observe(self._on_change, names="value")
+        self.play.max = max(int(round(d * self.fps)), 1)
+        self.play.value = 0
+        self.redraw()
+
+    def _repr_mimebundle_(self, **kwargs):
+        return self.widget._repr_mimebundle_(**kwargs)
+
+
+def _weights_of(asset, joint):
+    from ..skinning import joint_weights
+
+    return joint_weights(asset, joint)
+
+
+def weighted_skinning_app(asset: SkinnedAsset | None = None, method: str = "lbs", joint=None, **kwargs) -> SkinningApp:
+    """Chapter 06's app: a weighted bind (CesiumMan, else the built-in character), its weights and its animation.
+
+    Returns
+    -------
+    SkinningApp
+        Display it as the last expression of a cell.
+    """
+    return SkinningApp(asset, method=method, joint=joint, **kwargs)

@@ -1,0 +1,79 @@
+# The course in two commands:  `make lab` (open the course in JupyterLab)  and  `make test` (run every check).
+# Everything is installed into .venv from the pinned requirements/lock.txt.
+
+PYTHON3 ?= python3
+VENV    := .venv
+PY      := $(VENV)/bin/python
+UV      := $(VENV)/bin/uv
+STAMP   := $(VENV)/.coursekit-setup
+PORT    ?= 8888
+JOBS    ?= 2
+# extra arguments, e.g. make test PYTEST_ARGS='-m "not browser"'  or  make lab LAB_ARGS=--no-browser
+PYTEST_ARGS ?=
+LAB_ARGS ?=
+# make grade SUBMISSIONS='submissions/*.ipynb' GRADES=grades
+SUBMISSIONS ?= submissions/*.ipynb
+GRADES ?= grades
+
+ROOT_FLAG := $(shell [ "$$(id -u)" = 0 ] && echo --allow-root)
+# Executed notebooks must be small and repeatable: pyvista's static (PNG) backend, a fixed hash seed.
+STATIC_ENV := COURSEKIT_JUPYTER_BACKEND=static PYVISTA_JUPYTER_BACKEND=static PYTHONHASHSEED=0 \
+              VTK_WASM_DIR_OVERRIDE=$(CURDIR)/$(VENV)/share/vtk-wasm-empty
+NBVAL := --nbval --nbval-current-env --nbval-sanitize-with tests/nbval_sanitize.cfg -p no:randomly
+
+.PHONY: setup system-deps lab test notebooks release grade bench lock doctor clean-venv
+
+setup: system-deps $(STAMP)
+
+system-deps:
+	@sh tools/system_deps.sh
+
+$(STAMP): pyproject.toml requirements/lock.txt requirements/bootstrap.txt
+	@[ -x $(PY) ] || $(PYTHON3) -m venv $(VENV)
+	@[ -x $(UV) ] || $(PY) -m pip install -q -r requirements/bootstrap.txt
+	$(UV) pip install -q --python $(PY) -r requirements/lock.txt -e '.[test,bench]'
+	@$(PY) tools/lab_settings.py $(VENV)
+	@mkdir -p $(VENV)/share/vtk-wasm-empty
+	@touch $(STAMP)
+
+lab: setup
+	@echo "JupyterLab on notebooks/ (lessons), exercises/ and solutions/ sit beside it; Ctrl-C stops it."
+	VTK_DEFAULT_OPENGL_WINDOW="$$($(PY) -c 'from coursekit.viz import render; print(render.probe_offscreen().window)')" \
+	VTK_WASM_DIR_OVERRIDE=$(CURDIR)/$(VENV)/share/vtk-wasm-empty \
+	$(VENV)/bin/jupyter lab --ServerApp.root_dir=$(CURDIR) --LabApp.default_url=/lab/tree/notebooks \
+	    --port=$(PORT) $(ROOT_FLAG) $(LAB_ARGS)
+
+# Unit, property, grading and browser tests in tests/, plus nbval on every stored lesson and solution.
+# pytest exits 5 when it collects nothing (no notebooks yet): that is not a failure, anything else is.
+test: setup
+	$(PY) -m coursekit release --check
+	@set -e; paths="tests"; \
+	for d in notebooks solutions; do ls $$d/*.ipynb >/dev/null 2>&1 && paths="$$paths $$d"; done; \
+	rc=0; $(STATIC_ENV) $(PY) -m pytest -n $(JOBS) --dist loadfile $(NBVAL) $(PYTEST_ARGS) $$paths || rc=$$?; \
+	if [ $$rc -eq 5 ]; then echo "pytest collected no tests"; elif [ $$rc -ne 0 ]; then exit $$rc; fi
+
+# Re-execute lessons and solutions in place, storing outputs (deterministic), then refresh exercises/.
+notebooks: setup
+	$(STATIC_ENV) $(PY) tools/execute_notebooks.py -j $(JOBS) notebooks solutions
+	$(PY) -m coursekit release
+
+release: setup
+	$(PY) -m coursekit release
+
+grade: setup
+	$(PY) -m coursekit grade $(SUBMISSIONS) --json $(GRADES).json --csv $(GRADES).csv
+
+bench: setup
+	@set -e; for f in benchmarks/*.py; do [ -e "$$f" ] || continue; echo "== $$f"; $(PY) $$f; done
+
+doctor: setup
+	$(PY) -m coursekit doctor
+
+# Re-pin every package after changing pyproject.toml's dependency lists.
+lock:
+	$(UV) pip compile pyproject.toml --extra test --extra bench --python $(PY) --no-header -q -o requirements/lock.body
+	@{ head -3 requirements/lock.txt; cat requirements/lock.body; } > requirements/lock.new \
+	    && mv requirements/lock.new requirements/lock.txt && rm requirements/lock.body
+
+clean-venv:
+	rm -rf $(VENV)

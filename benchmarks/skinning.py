@@ -1,0 +1,171 @@
+"""Skinning speed: coursekit against its peers, every figure a ratio measured in this run.
+
+Run:  python benchmarks/skinning.py [--sizes 10000 100000 1000000] [--repeat 7] [--section lbs ...]
+
+Sections (one function each; append new ones to SECTIONS):
+
+- ``bandwidth``: a numpy copy's memory bandwidth, the yardstick of the floor below;
+- ``lbs``: linear blend skinning, 4 influences, 50 bones, float64, per frame:
+  * coursekit ``ck.skinning.lbs`` (influences checked once on load: ``validate=False`` per frame; the
+    checked call is reported too);
+  * libigl's path: ``M = igl.lbs_matrix(V, W)`` once (dense, v x 4m), then ``M @ T`` per frame, with T the
+    stacked transposed 3x4 matrices (``T[4 j + c] = column c of A_j``);
+  * a scipy.sparse CSR formulation: the same M with its 16 non-zeros per row, built once, ``M @ T`` per frame;
+  * the memory-bandwidth floor: bytes that must move per frame (read vertices, joint indices and weights,
+    write the result) divided by the copy bandwidth.
+
+Targets at 1M vertices (issue 5, part 8): coursekit <= 1/5 of libigl's per-frame time, and no slower
+than the CSR product.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+import numpy as np
+
+import coursekit as ck
+
+BONES = 50
+INFLUENCES = 4
+
+
+def best_time(fn, repeat: int) -> float:
+    """Best of ``repeat`` wall-clock times of ``fn()`` after one warm-up call (seconds)."""
+    fn()
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def interleaved(fns: dict, repeat: int) -> dict:
+    """Best time of each function, measured round-robin so that a busy machine hurts them alike."""
+    for f in fns.values():
+        f()
+    best = {k: np.inf for k in fns}
+    for _ in range(repeat):
+        for k, f in fns.items():
+            t0 = time.perf_counter()
+            f()
+            best[k] = min(best[k], time.perf_counter() - t0)
+    return best
+
+
+def copy_bandwidth(nbytes: int = 64 << 20, repeat: int = 7) -> float:
+    """Bytes per second a numpy copy moves (read + write) between two preallocated arrays."""
+    src = np.ones(nbytes // 8)
+    dst = np.empty_like(src)
+    t = best_time(lambda: np.copyto(dst, src), repeat)
+    return 2 * src.nbytes / t
+
+
+def skinning_problem(n: int, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    V = rng.normal(size=(n, 3))
+    J = rng.integers(0, BONES, size=(n, INFLUENCES))
+    W = rng.random((n, INFLUENCES)) + 1e-3
+    W /= W.sum(1, keepdims=True)
+    S = ck.trs_to_matrix(rng.normal(size=(BONES, 3)), rng.normal(size=(BONES, 4)), rng.uniform(0.8, 1.2, (BONES, 3)))
+    return V, J, W, S
+
+
+def affine_T(S: np.ndarray) -> np.ndarray:
+    """libigl's and the CSR product's right-hand side: (4 m, 3), rows 4 j + c = column c of S_j's top 3 rows."""
+    return np.ascontiguousarray(S[:, :3, :].transpose(0, 2, 1).reshape(4 * len(S), 3))
+
+
+# --------------------------------------------------------------------------------------------------
+# sections
+# --------------------------------------------------------------------------------------------------
+
+
+def section_bandwidth(args, results: dict) -> None:
+    bw = copy_bandwidth()
+    results["bandwidth"] = bw
+    print(f"numpy copy bandwidth: {bw / 1e9:.1f} GB/s (read + write)")
+
+
+def section_lbs(args, results: dict) -> None:
+    import scipy.sparse as sp
+
+    try:
+        import igl
+    except ImportError:  # pragma: no cover - libigl is a bench extra
+        igl = None
+    bw = results.get("bandwidth") or copy_bandwidth()
+    print(f"\nlbs: {INFLUENCES} influences, {BONES} bones, float64; per-frame times, best of {args.repeat}")
+    header = f"{'vertices':>10} {'coursekit':>10} {'checked':>10} {'libigl':>10} {'CSR':>10} {'floor':>8} " \
+             f"{'ck/libigl':>9} {'ck/CSR':>7} {'ck/floor':>8}"
+    print(header)
+    rows = []
+    for n in args.sizes:
+        V, J, W, S = skinning_problem(n)
+        T = affine_T(S)
+        fns = {
+            "ck": lambda: ck.skinning.lbs(V, J, W, S, validate=False),
+            "ck_checked": lambda: ck.skinning.lbs(V, J, W, S),
+        }
+        Vh = np.c_[V, np.ones(n)]
+        csr = sp.csr_matrix(
+            ((W[:, :, None] * Vh[:, None, :]).ravel(), (J[:, :, None] * 4 + np.arange(4)).ravel(),
+             np.arange(0, 16 * n + 1, 16)),
+            shape=(n, 4 * BONES),
+        )
+        fns["csr"] = lambda: csr @ affine_T(S)
+        M = None
+        if igl is not None:
+            dense = np.zeros((n, BONES))
+            np.add.at(dense, (np.repeat(np.arange(n), INFLUENCES), J.ravel()), W.ravel())
+            M = igl.lbs_matrix(V, dense)  # once, on load: v x 4m dense (1.6 GB at 1M vertices)
+            del dense
+            fns["igl"] = lambda: M @ affine_T(S)
+        ref = ck.skinning.lbs(V, J, W, S)
+        assert np.allclose(fns["csr"](), ref, atol=1e-10), "CSR formulation disagrees"
+        if M is not None:
+            assert np.allclose(fns["igl"](), ref, atol=1e-10), "libigl disagrees"
+        t = interleaved(fns, args.repeat)
+        moved = V.nbytes + J.nbytes + W.nbytes + ref.nbytes
+        floor = moved / bw
+        t_igl = t.get("igl", np.nan)
+        rows.append({"n": n, **t, "floor": floor})
+        print(f"{n:>10,} {t['ck'] * 1e3:>8.2f}ms {t['ck_checked'] * 1e3:>8.2f}ms {t_igl * 1e3:>8.2f}ms "
+              f"{t['csr'] * 1e3:>8.2f}ms {floor * 1e3:>6.2f}ms {t['ck'] / t_igl:>9.3f} {t['ck'] / t['csr']:>7.3f} "
+              f"{t['ck'] / floor:>8.1f}")
+        del M, csr
+    results["lbs"] = rows
+    big = max(rows, key=lambda r: r["n"])
+    ok_igl = not np.isfinite(big.get("igl", np.nan)) or big["ck"] <= big["igl"] / 5
+    ok_csr = big["ck"] <= big["csr"]
+    print(f"targets at {big['n']:,} vertices: coursekit <= libigl / 5: {'yes' if ok_igl else 'NO'} "
+          f"({big['ck'] / big.get('igl', np.nan):.3f}); coursekit <= CSR: {'yes' if ok_csr else 'NO'} "
+          f"({big['ck'] / big['csr']:.3f})")
+    print(f"(bytes moved per vertex: {moved // big['n']}; joint indices as {J.dtype}; cpu count {os.cpu_count()})")
+
+
+SECTIONS = {
+    "bandwidth": section_bandwidth,
+    "lbs": section_lbs,
+}
+
+
+def main(argv=None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--sizes", type=int, nargs="+", default=[10_000, 100_000, 1_000_000])
+    p.add_argument("--repeat", type=int, default=7)
+    p.add_argument("--section", nargs="+", choices=list(SECTIONS), default=list(SECTIONS))
+    args = p.parse_args(argv)
+    results: dict = {}
+    print(f"coursekit {ck.__version__}, numpy {np.__version__}, python {sys.version.split()[0]}")
+    for name in args.section:
+        SECTIONS[name](args, results)
+    return results
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,233 @@
+"""``python -m coursekit doctor``: can the course run here, and if not, why.
+
+Reports the versions of coursekit, Python and the packages the notebooks use (checked against the
+lower bounds coursekit declares), whether JupyterLab has the widgets extension, whether the Jupyter
+kernel can import coursekit, whether VTK renders off screen (probed afresh, in a subprocess, so a
+missing OpenGL library cannot crash the doctor), and where optional real data is read from.
+
+Exit status 0 when the course can run (3D falling back to matplotlib is a warning, not a failure),
+1 with the reasons when it cannot.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+from dataclasses import asdict, dataclass
+from importlib.metadata import PackageNotFoundError, requires, version
+from pathlib import Path
+
+__all__ = ["Check", "collect", "main"]
+
+# Distributions the lessons need, in the order they are reported. Optional ones only cost a feature.
+REQUIRED = ("numpy", "scipy", "matplotlib", "pillow", "ipywidgets", "ipykernel", "jupyterlab",
+            "jupyterlab_widgets", "nbformat", "nbclient", "pygltflib", "pooch")
+OPTIONAL = {
+    "pyvista": "3D views fall back to matplotlib",
+    "vtk": "3D views fall back to matplotlib",
+    "trame": "3D views are static pictures, not interactive",
+    "nbval": "needed only for `make test`",
+    "pytest": "needed only for `make test`",
+    "playwright": "needed only for the browser test",
+}
+WIDGETS_LABEXTENSION = "@jupyter-widgets/jupyterlab-manager"
+
+
+@dataclass
+class Check:
+    """One line of the report.
+
+    Attributes
+    ----------
+    name : str
+        What was checked, e.g. ``"numpy"`` or ``"3D rendering"``.
+    status : str
+        ``"ok"``, ``"warn"`` (the course runs, with less) or ``"fail"`` (it cannot run).
+    detail : str
+        The version found, the path used, or the reason and the fix.
+    """
+
+    name: str
+    status: str
+    detail: str
+
+
+def _version(dist: str) -> str | None:
+    try:
+        return version(dist)
+    except PackageNotFoundError:
+        return None
+
+
+def _lower_bounds() -> dict[str, str]:
+    """coursekit's own declared requirements (no extras), as {normalized name: specifier}."""
+    bounds: dict[str, str] = {}
+    try:
+        from packaging.requirements import Requirement
+    except ImportError:  # packaging comes with pip and jupyter; without it, versions are only listed
+        return bounds
+    for line in requires("coursekit") or []:
+        req = Requirement(line)
+        if req.marker is not None and "extra" in str(req.marker):
+            continue
+        bounds[_norm(req.name)] = str(req.specifier)
+    return bounds
+
+
+def _norm(name: str) -> str:
+    return name.lower().replace("-", "_").replace(".", "_")
+
+
+def _package_checks() -> list[Check]:
+    checks = []
+    bounds = _lower_bounds()
+    try:
+        from packaging.specifiers import SpecifierSet
+    except ImportError:
+        SpecifierSet = None
+    for dist in REQUIRED:
+        found = _version(dist)
+        spec = bounds.get(_norm(dist), "")
+        if found is None:
+            checks.append(Check(dist, "fail", f"not installed (pip install '{dist}{spec}', or run `make setup`)"))
+        elif spec and SpecifierSet is not None and found not in SpecifierSet(spec, prereleases=True):
+            checks.append(Check(dist, "fail", f"{found} is too old: coursekit needs {spec} (run `make setup`)"))
+        else:
+            checks.append(Check(dist, "ok", found))
+    for dist, without in OPTIONAL.items():
+        found = _version(dist)
+        checks.append(Check(dist, "ok", found) if found else Check(dist, "warn", f"not installed: {without}"))
+    return checks
+
+
+def _widgets_extension() -> Check:
+    """The JupyterLab side of ipywidgets: without it sliders show as text, not as widgets."""
+    if _version("jupyterlab_widgets") is None:
+        return Check("widgets extension", "fail",
+                     "jupyterlab_widgets is not installed: widgets will not display (pip install jupyterlab_widgets)")
+    try:
+        from jupyter_core.paths import jupyter_path
+
+        folders = jupyter_path("labextensions")
+    except ImportError:
+        folders = [os.path.join(sys.prefix, "share", "jupyter", "labextensions")]
+    for folder in folders:
+        pkg = Path(folder) / WIDGETS_LABEXTENSION / "package.json"
+        if pkg.is_file():
+            try:
+                ext_version = json.loads(pkg.read_text()).get("version", "?")
+            except ValueError:
+                ext_version = "?"
+            return Check("widgets extension", "ok", f"{WIDGETS_LABEXTENSION} {ext_version} in {folder}")
+    return Check("widgets extension", "fail",
+                 f"{WIDGETS_LABEXTENSION} not found in {', '.join(folders)} (reinstall jupyterlab_widgets)")
+
+
+def _kernel_check() -> Check:
+    """The notebooks run in the 'python3' kernel: it must be a Python that can import coursekit."""
+    try:
+        from jupyter_client.kernelspec import KernelSpecManager, NoSuchKernel
+    except ImportError:
+        return Check("kernel", "fail", "jupyter_client is not installed (pip install ipykernel)")
+    try:
+        spec = KernelSpecManager().get_kernel_spec("python3")
+    except NoSuchKernel:
+        return Check("kernel", "fail", "no 'python3' kernel (python -m ipykernel install --sys-prefix)")
+    exe = spec.argv[0] if spec.argv else ""
+    if exe in ("python", "python3", "{python}"):  # ipykernel's built-in spec: the current interpreter
+        exe = sys.executable
+    try:
+        run = subprocess.run([exe, "-c", "import coursekit, sys; print(coursekit.__version__, sys.executable)"],
+                             capture_output=True, text=True, timeout=120)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        return Check("kernel", "fail", f"the python3 kernel's interpreter {exe!r} does not start: {exc}")
+    if run.returncode != 0:
+        return Check("kernel", "fail", f"the python3 kernel ({exe}) cannot import coursekit: "
+                                       f"pip install -e . with that interpreter, or run `make setup`")
+    return Check("kernel", "ok", f"python3 kernel runs {run.stdout.split()[-1]}")
+
+
+def _render_check() -> Check:
+    from .viz import render
+
+    if os.environ.get("COURSEKIT_3D", "").strip().lower() == "matplotlib":
+        return Check("3D rendering", "warn", "COURSEKIT_3D=matplotlib: 3D views are drawn with matplotlib")
+    result = render.probe_offscreen(force=True)
+    if result.ok:
+        return Check("3D rendering", "ok", f"VTK {result.vtk_version} renders off screen with {result.window} "
+                                           f"({result.renderer}; probe {result.seconds:.1f} s)")
+    fix = ("on Debian: apt-get install --no-install-recommends libegl1 libegl-mesa0 libgl1-mesa-dri "
+           "libosmesa6")
+    return Check("3D rendering", "warn", f"VTK cannot render off screen ({result.reason}); 3D views are drawn "
+                                         f"with matplotlib. To fix, {fix}")
+
+
+def _data_check() -> Check:
+    env = os.environ.get("COURSEKIT_DATA_DIR")
+    if env:
+        folder = Path(env)
+        if folder.is_dir():
+            return Check("data", "ok", f"optional real assets are read from COURSEKIT_DATA_DIR={folder}")
+        return Check("data", "warn", f"COURSEKIT_DATA_DIR={folder} does not exist: optional assets will be "
+                                     f"downloaded instead (fix the path or unset it)")
+    try:
+        import pooch
+
+        cache = Path(pooch.os_cache("coursekit"))
+    except ImportError:
+        cache = Path(os.path.expanduser("~")) / ".cache" / "coursekit"
+    return Check("data", "ok", f"COURSEKIT_DATA_DIR is not set: optional real assets are downloaded on first use "
+                               f"and cached in {cache}; the built-in assets need nothing")
+
+
+def _browser_check() -> Check:
+    exe = shutil.which("chromium") or shutil.which("chromium-browser")
+    if exe:
+        return Check("chromium", "ok", f"{exe} (for the browser test)")
+    return Check("chromium", "warn", "not found: the browser test is skipped (apt-get install chromium)")
+
+
+def collect() -> list[Check]:
+    """Run every check and return them in report order."""
+    from . import __version__
+
+    checks = [
+        Check("coursekit", "ok", f"{__version__} at {Path(__file__).resolve().parent}"),
+        Check("python", "ok" if sys.version_info >= (3, 10) else "fail",
+              f"{platform.python_version()} ({sys.executable})"
+              + ("" if sys.version_info >= (3, 10) else ": coursekit needs Python 3.10 or newer")),
+    ]
+    checks += _package_checks()
+    checks.append(_widgets_extension())
+    checks.append(_kernel_check())
+    checks.append(_render_check())
+    checks.append(_data_check())
+    checks.append(_browser_check())
+    return checks
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Print the report; return 0 when the course can run, 1 when it cannot."""
+    parser = argparse.ArgumentParser(prog="python -m coursekit doctor",
+                                     description="Check that the course can run here, and say why not.")
+    parser.add_argument("--json", action="store_true", help="print the checks as JSON")
+    args = parser.parse_args(argv)
+    checks = collect()
+    failures = [c for c in checks if c.status == "fail"]
+    if args.json:
+        print(json.dumps({"ok": not failures, "checks": [asdict(c) for c in checks]}, indent=2))
+    else:
+        width = max(len(c.name) for c in checks)
+        for c in checks:
+            print(f"{c.status.upper():<5} {c.name:<{width}}  {c.detail}")
+        if failures:
+            print("The course cannot run here: " + "; ".join(f"{c.name}: {c.detail}" for c in failures))
+        else:
+            warned = [c.name for c in checks if c.status == "warn"]
+            print("The course can run here." + (f" (warnings: {', '.join(warned)})" if warned else ""))
+    return 1 if failures else 0

@@ -1,0 +1,151 @@
+"""Graded tasks of chapter 02, cut-out animation: Catmull-Rom, key poses on a loop, 2D joint matrices, part matrices."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...animation import catmull_rom as _catmull_rom, sample_keys as _sample_keys
+from ...cutout import pose2d_matrices as _pose2d_matrices
+from ...hierarchy import Hierarchy, forward_kinematics as _forward_kinematics
+from ..task import Case, Task
+
+__all__ = ["TASKS"]
+
+
+def _cr_case(rng, d, t, label):
+    p = rng.normal(size=(4, d)) if d else rng.normal(size=4)
+    return Case((p[0], p[1], p[2], p[3], t), {}, _catmull_rom(p[0], p[1], p[2], p[3], t), label)
+
+
+def _cr_visible(rng):
+    return [
+        _cr_case(rng, 2, 0.0, "t = 0 must give p1"),
+        _cr_case(rng, 2, 1.0, "t = 1 must give p2"),
+        _cr_case(rng, 3, 0.5, "the middle of a 3D segment"),
+        Case((0.0, 1.0, 2.0, 3.0, 0.25), {}, 1.25, "evenly spaced keys on a line: Catmull-Rom is linear there"),
+    ] + [_cr_case(rng, 2, float(rng.random()), "random 2D points") for _ in range(2)]
+
+
+def _cr_hidden(rng):
+    return [_cr_case(rng, int(rng.integers(0, 4)), float(rng.uniform(0, 1)), "random points") for _ in range(15)] + [
+        _cr_case(rng, 2, 1.3, "t outside [0, 1] extrapolates the cubic"),
+    ]
+
+
+def _random_keys(rng, k, n):
+    keys = np.zeros((k, n, 5))
+    keys[..., :2] = rng.normal(scale=20, size=(k, n, 2))
+    keys[..., 2] = rng.uniform(-1, 1, size=(k, n))
+    keys[..., 3:] = rng.uniform(0.7, 1.3, size=(k, n, 2))
+    return keys
+
+
+def _loop_case(rng, k, n, s, label):
+    keys = _random_keys(rng, k, n)
+    return Case((keys, s), {}, _sample_keys(keys, s, "catmull-rom", loop=True), label)
+
+
+def _loop_visible(rng):
+    return [
+        _loop_case(rng, 4, 3, 1.0, "s = 1: exactly key pose 1"),
+        _loop_case(rng, 4, 3, 3.5, "between the last key pose and the first: the loop wraps"),
+        _loop_case(rng, 4, 2, 0.25, "the first segment needs the last key pose as its p0"),
+        _loop_case(rng, 4, 5, 6.75, "s past k wraps around"),
+    ]
+
+
+def _loop_hidden(rng):
+    out = [_loop_case(rng, int(rng.integers(3, 7)), int(rng.integers(1, 6)), float(rng.uniform(-8, 8)), "random loop")
+           for _ in range(14)]
+    return out + [_loop_case(rng, 2, 3, 0.5, "only 2 key poses on a loop"), _loop_case(rng, 4, 1, 4.0, "s = k is key 0")]
+
+
+def _pose_case(c, label):
+    c = np.asarray(c, dtype=float)
+    return Case((c,), {}, _pose2d_matrices(c), label)
+
+
+def _pose_visible(rng):
+    return [
+        _pose_case([0, 0, 0, 1, 1], "identity"),
+        _pose_case([3, -2, 0, 1, 1], "translation only"),
+        _pose_case([0, 0, np.pi / 2, 1, 1], "a quarter turn counter-clockwise"),
+        _pose_case([1, 2, 0.3, 2, 0.5], "T R S: scale first, then rotate, then translate"),
+    ]
+
+
+def _pose_hidden(rng):
+    return [_pose_case([*rng.normal(size=2), rng.uniform(-4, 4), *rng.uniform(0.2, 2, 2)], "random channels")
+            for _ in range(12)]
+
+
+def _random_hierarchy(rng, n):
+    parents = [-1] + [int(rng.integers(0, i)) for i in range(1, n)]
+    return parents
+
+
+def _part_case(rng, n, label):
+    parents = _random_hierarchy(rng, n)
+    keys = _random_keys(rng, 1, n)[0]
+    local = _pose2d_matrices(keys)
+    joint = int(rng.integers(0, n))
+    plane = _pose2d_matrices([*rng.normal(size=2), rng.uniform(-1, 1), *rng.uniform(5, 40, 2)])
+    world = _forward_kinematics(Hierarchy([f"j{i}" for i in range(n)], parents), local)
+    return Case((parents, local, joint, plane), {}, world[joint] @ plane, label)
+
+
+def _part_visible(rng):
+    parents = [-1, 0]
+    local = np.tile(np.eye(4), (2, 1, 1))
+    local[0, :3, 3] = (10, 0, 0)
+    local[1, :3, 3] = (0, 5, 0)
+    plane = np.eye(4)
+    return [Case((parents, local, 1, plane), {}, local[0] @ local[1], "two translated joints, identity plane"),
+            _part_case(rng, 3, "a 3-joint chain"), _part_case(rng, 6, "a random 6-joint tree")]
+
+
+TASKS = [
+    Task(
+        id="02.catmull_rom",
+        function="catmull_rom",
+        title="A uniform Catmull-Rom segment",
+        points=2,
+        visible=_cr_visible,
+        hidden=_cr_hidden,
+        references=("coursekit.animation.catmull_rom", "coursekit.animation.hermite", "coursekit.animation.bezier",
+                    "coursekit.animation.sample_keys", "coursekit.animation.catmull_rom_loop"),
+        hint="p(t) = 0.5 * (2 p1 + (p2 - p0) t + (2 p0 - 5 p1 + 4 p2 - p3) t^2 + (-p0 + 3 p1 - 3 p2 + p3) t^3)",
+    ),
+    Task(
+        id="02.loop_pose",
+        function="loop_pose",
+        title="Key poses on a continuous loop",
+        points=3,
+        visible=_loop_visible,
+        hidden=_loop_hidden,
+        references=("coursekit.animation.sample_keys", "coursekit.animation.catmull_rom_loop",
+                    "coursekit.animation.catmull_rom", "coursekit.cutout.CutoutRig"),
+        hint="i = floor(s) mod k, t = s - floor(s); use key poses (i-1, i, i+1, i+2) mod k as p0..p3",
+    ),
+    Task(
+        id="02.pose2d_matrix",
+        function="pose2d_matrix",
+        title="A 2D joint's local matrix T R S",
+        points=2,
+        visible=_pose_visible,
+        hidden=_pose_hidden,
+        references=("coursekit.cutout.pose2d_matrices", "coursekit.transforms.trs_to_matrix"),
+        hint="R is the rotation about z by the angle; S = diag(sx, sy, 1); M[:2, :2] = R2 @ diag(sx, sy), M[:2, 3] = (tx, ty)",
+    ),
+    Task(
+        id="02.part_world_matrix",
+        function="part_world_matrix",
+        title="A part's plane in world space",
+        points=3,
+        visible=_part_visible,
+        hidden=lambda rng: [_part_case(rng, int(rng.integers(1, 9)), "random tree") for _ in range(12)],
+        references=("coursekit.hierarchy.forward_kinematics", "coursekit.cutout.CutoutRig",
+                    "coursekit.hierarchy.HierarchyState"),
+        hint="world[j] = world[parents[j]] @ local[j] (parents come first), then W = world[joint] @ plane",
+    ),
+]

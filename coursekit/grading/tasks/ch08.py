@@ -1,0 +1,194 @@
+"""Graded tasks of chapter 08, complex and dual numbers: products, inverses, quotients and exact derivatives."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...numbers import Complex, Dual
+from ..compare import Raises
+from ..task import Case, Task
+
+__all__ = ["TASKS", "polynomial_by_duals"]
+
+
+def _pair(z) -> np.ndarray:
+    return np.array([z.re, z.im]) if isinstance(z, Complex) else np.array([z.real, float(z.dual)])
+
+
+def _rand_pair(rng, scale=3.0):
+    return tuple(float(v) for v in np.round(rng.uniform(-scale, scale, 2), 3))
+
+
+# --- complex -------------------------------------------------------------------------------------
+
+
+def _cmul(a, b, label):
+    return Case((a, b), {}, _pair(Complex(*a) * Complex(*b)), label)
+
+
+def _cmul_visible(rng):
+    return [
+        _cmul((1.0, 2.0), (3.0, 4.0), "(1 + 2i)(3 + 4i) = -5 + 10i"),
+        _cmul((0.0, 1.0), (0.0, 1.0), "i * i = -1 (the rule i^2 = -1)"),
+        _cmul((2.0, 0.0), (0.5, -3.0), "a real number times a complex one"),
+    ] + [_cmul(_rand_pair(rng), _rand_pair(rng), "random complex numbers") for _ in range(3)]
+
+
+def _cmul_hidden(rng):
+    c, s = np.cos(0.7), np.sin(0.7)
+    return [
+        _cmul((c, s), (1.0, 0.0), "a unit complex number rotates (1, 0) by its angle"),
+        _cmul((0.0, 0.0), (5.0, -2.0), "zero times anything"),
+        _cmul((3.0, -4.0), (3.0, 4.0), "a number times its conjugate is |A|^2, real"),
+    ] + [_cmul(_rand_pair(rng, 100), _rand_pair(rng, 100), "random, large") for _ in range(10)]
+
+
+def _cinv(a, label):
+    if a == (0.0, 0.0):
+        return Case((a,), {}, Raises(ZeroDivisionError), label, hint="0 has no inverse: let the division by |A|^2 = 0 raise ZeroDivisionError")
+    return Case((a,), {}, _pair(Complex(*a).inverse()), label)
+
+
+def _cinv_visible(rng):
+    return [
+        _cinv((1.0, 2.0), "1 / (1 + 2i) = 0.2 - 0.4i"),
+        _cinv((0.0, 1.0), "1 / i = -i"),
+        _cinv((-4.0, 0.0), "a negative real number"),
+    ] + [_cinv(_rand_pair(rng), "random") for _ in range(3)]
+
+
+def _cinv_hidden(rng):
+    return [_cinv((0.0, 0.0), "zero has no inverse"), _cinv((1e-3, -2e-3), "a small number, a large inverse")] + [
+        _cinv(_rand_pair(rng, 50), "random") for _ in range(10)
+    ]
+
+
+# --- dual ----------------------------------------------------------------------------------------
+
+
+def _dmul(a, b, label):
+    return Case((a, b), {}, _pair(Dual(*a) * Dual(*b)), label)
+
+
+def _dmul_visible(rng):
+    return [
+        _dmul((2.0, 3.0), (4.0, 5.0), "(2 + 3e)(4 + 5e) = 8 + 22e"),
+        _dmul((0.0, 1.0), (0.0, 1.0), "e * e = 0 (the rule e^2 = 0)"),
+        _dmul((3.0, 0.0), (1.0, 2.0), "a real number times a dual one"),
+    ] + [_dmul(_rand_pair(rng), _rand_pair(rng), "random dual numbers") for _ in range(3)]
+
+
+def _dmul_hidden(rng):
+    return [_dmul((0.0, 2.0), (0.0, -7.0), "two pure dual parts: the product is 0"),
+            _dmul((1.0, 0.0), (-2.5, 4.0), "one is the identity")] + [
+        _dmul(_rand_pair(rng, 100), _rand_pair(rng, 100), "random, large") for _ in range(10)
+    ]
+
+
+def _ddiv(a, b, label):
+    if b[0] == 0.0:
+        return Case((a, b), {}, Raises(ZeroDivisionError), label,
+                    hint="a dual number with real part 0 has no inverse: dividing by its real part must raise ZeroDivisionError")
+    return Case((a, b), {}, _pair(Dual(*a) / Dual(*b)), label)
+
+
+def _ddiv_visible(rng):
+    return [
+        _ddiv((8.0, 22.0), (4.0, 5.0), "(8 + 22e) / (4 + 5e) = 2 + 3e"),
+        _ddiv((1.0, 0.0), (2.0, 1.0), "1 / (2 + e) = 1/2 - e/4"),
+    ] + [_ddiv(_rand_pair(rng), (float(rng.uniform(0.5, 3)), float(rng.uniform(-3, 3))), "random") for _ in range(3)]
+
+
+def _ddiv_hidden(rng):
+    return [_ddiv((1.0, 1.0), (0.0, 2.0), "divisor with real part 0: no inverse exists"),
+            _ddiv((0.0, 3.0), (-2.0, 0.0), "a negative real divisor")] + [
+        _ddiv(_rand_pair(rng, 20), (float(rng.choice([-1, 1]) * rng.uniform(0.1, 5)), float(rng.uniform(-5, 5))), "random")
+        for _ in range(10)
+    ]
+
+
+# --- derivative ----------------------------------------------------------------------------------
+
+
+def polynomial_by_duals(coefficients, x):
+    r"""Reference: :math:`p(x + \varepsilon) = p(x) + p'(x)\varepsilon` by Horner's rule in dual arithmetic."""
+    acc = Dual(0.0, 0.0)
+    X = Dual(float(x), 1.0)
+    for c in coefficients:
+        acc = acc * X + float(c)
+    return np.array([acc.real, float(acc.dual)])
+
+
+def _poly(coeffs, x, label):
+    return Case((list(coeffs), float(x)), {}, polynomial_by_duals(coeffs, x), label)
+
+
+def _poly_visible(rng):
+    return [
+        _poly([1.0, 0.0, 2.0, 0.0], 2.0, "x^3 + 2x at x = 2: value 12, slope 3x^2 + 2 = 14"),
+        _poly([5.0], 1.0, "a constant: slope 0"),
+        _poly([1.0, -1.0], 3.0, "x - 1: slope 1"),
+    ] + [_poly(np.round(rng.uniform(-3, 3, int(rng.integers(2, 6))), 2), float(np.round(rng.uniform(-2, 2), 2)), "random polynomial") for _ in range(3)]
+
+
+def _poly_hidden(rng):
+    return [_poly([1.0] + [0.0] * 9, 1.5, "x^9"), _poly([2.0, 0.0, 0.0], 0.0, "2x^2 at its minimum")] + [
+        _poly(np.round(rng.uniform(-5, 5, int(rng.integers(1, 9))), 3), float(rng.uniform(-3, 3)), "random polynomial")
+        for _ in range(12)
+    ]
+
+
+TASKS = [
+    Task(
+        id="08.complex_multiply",
+        function="complex_multiply",
+        title="The product of two complex numbers",
+        points=1,
+        visible=_cmul_visible,
+        hidden=_cmul_hidden,
+        references=("coursekit.numbers.Complex",),
+        hint="(a + bi)(c + di) = (ac - bd) + (ad + bc)i, because i^2 = -1",
+    ),
+    Task(
+        id="08.complex_inverse",
+        function="complex_inverse",
+        title="The inverse of a complex number",
+        points=1,
+        visible=_cinv_visible,
+        hidden=_cinv_hidden,
+        references=("coursekit.numbers.Complex",),
+        hint="1/A = conj(A) / |A|^2 = (a - bi) / (a^2 + b^2)",
+    ),
+    Task(
+        id="08.dual_multiply",
+        function="dual_multiply",
+        title="The product of two dual numbers",
+        points=1,
+        visible=_dmul_visible,
+        hidden=_dmul_hidden,
+        references=("coursekit.numbers.Dual",),
+        hint="(a + b e)(c + d e) = ac + (ad + bc) e, because e^2 = 0",
+    ),
+    Task(
+        id="08.dual_divide",
+        function="dual_divide",
+        title="The quotient of two dual numbers",
+        points=1,
+        visible=_ddiv_visible,
+        hidden=_ddiv_hidden,
+        references=("coursekit.numbers.Dual",),
+        hint="multiply by the conjugate over the conjugate: (a + b e)/(c + d e) = a/c + (bc - ad)/c^2 e",
+    ),
+    Task(
+        id="08.polynomial_derivative",
+        function="polynomial_derivative",
+        title="Value and exact derivative of a polynomial by dual numbers",
+        points=2,
+        visible=_poly_visible,
+        hidden=_poly_hidden,
+        references=("coursekit.numbers.Dual", "coursekit.numbers.derivative", "coursekit.grading.tasks.ch08.polynomial_by_duals"),
+        hint="evaluate with Horner's rule, acc = acc * x + c, where x = (x, 1) and acc are dual numbers (value, slope)",
+        atol=1e-9,
+        rtol=1e-9,
+    ),
+]

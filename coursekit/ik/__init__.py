@@ -1,0 +1,28 @@
+"""Inverse kinematics (chapter 07): chains, the geometric two-bone solution, Jacobian methods
+(transpose, pseudo-inverse, damped least squares), CCD, FABRIK, Denavit-Hartenberg tables, and
+text paths for an arm to write.
+
+>>> import coursekit as ck
+>>> arm = ck.ik.PlanarChain([1.0, 0.8, 0.5])
+>>> r = ck.ik.solve(arm, [1.2, 0.9], method="dls")
+>>> r.converged, bool(np.linalg.norm(arm.end_effector(r.angles) - [1.2, 0.9]) <= 1e-6)
+(True, True)
+"""
+
+import numpy as np  # noqa: F401  (doctest)
+
+from .result import *  # noqa: F401,F403
+from .chain import *  # noqa: F401,F403
+from .jacobian import *  # noqa: F401,F403
+from .jacobian_methods import *  # noqa: F401,F403
+from .ccd import *  # noqa: F401,F403
+from .fabrik import *  # noqa: F401,F403
+from .two_bone import *  # noqa: F401,F403
+from .solve import *  # noqa: F401,F403
+from .dh import *  # noqa: F401,F403
+from .paths import *  # noqa: F401,F403
+import sys as _sys
+
+__all__ = [name for _m in ("result", "chain", "jacobian", "jacobian_methods", "ccd", "fabrik", "two_bone",
+                           "solve", "dh", "paths")
+           for name in _sys.modules[f"{__name__}.{_m}"].__all__]

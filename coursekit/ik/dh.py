@@ -1,0 +1,209 @@
+r"""Denavit-Hartenberg (DH) parameters: a chain of revolute joints as one table row per joint.
+
+Each row holds four numbers ``(a, alpha, d, theta)``; the joint variable :math:`q_i` adds to
+:math:`\theta_i`. Two conventions are in use, and a table means different things in each, so
+:class:`DHChain` makes you say which:
+
+- ``"classic"`` (Denavit and Hartenberg 1955; Spong, Paul): frame i from frame i-1,
+
+  .. math:: {}^{i-1}T_i = R_z(\theta_i)\,T_z(d_i)\,T_x(a_i)\,R_x(\alpha_i),
+
+  joint i turns about the z axis of frame i-1;
+- ``"modified"`` (Craig 1986): row i holds :math:`(a_{i-1}, \alpha_{i-1}, d_i, \theta_i)` and
+
+  .. math:: {}^{i-1}T_i = R_x(\alpha_{i-1})\,T_x(a_{i-1})\,R_z(\theta_i)\,T_z(d_i),
+
+  joint i turns about the z axis of frame i.
+
+The end effector is the origin of the last frame, n. :meth:`DHChain.to_hierarchy` builds the same arm
+as a :class:`~coursekit.hierarchy.Hierarchy` with a base pose, so that the course's own forward
+kinematics can check the DH product (the tests do).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import DHError
+from ..hierarchy import Hierarchy, Pose
+from ..transforms import quat_from_matrix
+from .result import check_limits
+
+__all__ = ["DHChain", "dh_matrix"]
+
+_CONVENTIONS = ("classic", "modified")
+
+
+def _rz(t):
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
+
+
+def _rx(t):
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[1.0, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1]])
+
+
+def _tz(d):
+    m = np.eye(4)
+    m[2, 3] = d
+    return m
+
+
+def _tx(a):
+    m = np.eye(4)
+    m[0, 3] = a
+    return m
+
+
+def dh_matrix(a: float, alpha: float, d: float, theta: float, convention: str = "classic") -> np.ndarray:
+    r"""The 4x4 transform of one DH row, written out (not as a product).
+
+    classic: :math:`R_z(\theta)T_z(d)T_x(a)R_x(\alpha) = \begin{pmatrix}
+    c_\theta & -s_\theta c_\alpha & s_\theta s_\alpha & a c_\theta\\
+    s_\theta & c_\theta c_\alpha & -c_\theta s_\alpha & a s_\theta\\
+    0 & s_\alpha & c_\alpha & d\\ 0&0&0&1\end{pmatrix}`
+
+    modified: :math:`R_x(\alpha)T_x(a)R_z(\theta)T_z(d) = \begin{pmatrix}
+    c_\theta & -s_\theta & 0 & a\\
+    s_\theta c_\alpha & c_\theta c_\alpha & -s_\alpha & -d s_\alpha\\
+    s_\theta s_\alpha & c_\theta s_\alpha & c_\alpha & d c_\alpha\\ 0&0&0&1\end{pmatrix}`
+    """
+    ct, st, ca, sa = math.cos(theta), math.sin(theta), math.cos(alpha), math.sin(alpha)
+    if convention == "classic":
+        return np.array([[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st], [0.0, sa, ca, d],
+                         [0.0, 0.0, 0.0, 1.0]])
+    if convention == "modified":
+        return np.array([[ct, -st, 0.0, a], [st * ca, ct * ca, -sa, -d * sa], [st * sa, ct * sa, ca, d * ca],
+                         [0.0, 0.0, 0.0, 1.0]])
+    raise DHError(f"convention: {convention!r} is not one of {', '.join(_CONVENTIONS)}; say which the table uses")
+
+
+class DHChain:
+    """A revolute chain given by a DH table.
+
+    Parameters
+    ----------
+    table : (n, 4) float
+        Rows ``(a, alpha, d, theta)``: lengths in any unit, angles in radians; ``theta`` is the offset
+        that the joint variable adds to.
+    convention : {"classic", "modified"}
+        Required: the same numbers are a different arm in the other convention.
+    limits : (n, 2) float, optional
+        Joint limits on the joint variables q.
+
+    Raises
+    ------
+    DHError
+        A table not of shape (n, 4), with n >= 1, or with NaN/inf (naming the row and column), or an
+        unknown convention.
+    """
+
+    planar = False
+    COLUMNS = ("a", "alpha", "d", "theta")
+
+    def __init__(self, table, convention: str, limits=None):
+        if convention not in _CONVENTIONS:
+            raise DHError(f"convention: {convention!r} is not one of {', '.join(_CONVENTIONS)}; say which the table uses")
+        try:
+            T = np.array(table, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise DHError(f"DH table: cannot read {table!r} as numbers") from None
+        if T.ndim != 2 or T.shape[1] != 4 or T.shape[0] < 1:
+            raise DHError(f"DH table: expected shape (n, 4), one row (a, alpha, d, theta) per joint with n >= 1, got {T.shape}")
+        bad = ~np.isfinite(T)
+        if bad.any():
+            r, c = (int(v) for v in np.argwhere(bad)[0])
+            raise DHError(f"DH table: row {r}, column {self.COLUMNS[c]!r} is {T[r, c]}; give finite numbers")
+        T.setflags(write=False)
+        self.table = T
+        self.convention = convention
+        self.n = T.shape[0]
+        self.limits = check_limits(limits, self.n)
+        self._reach = float(np.sum(np.hypot(T[:, 0], T[:, 2])))
+
+    @property
+    def dof(self) -> int:
+        return self.n
+
+    @property
+    def reach(self) -> float:
+        """An upper bound on the distance from the base to the end effector: sum of sqrt(a^2 + d^2)."""
+        return self._reach
+
+    def _q(self, q):
+        q = np.asarray(q, dtype=np.float64)
+        if q.shape != (self.n,):
+            raise DHError(f"q: expected {self.n} joint values, got shape {q.shape}")
+        return q
+
+    def link_transforms(self, q) -> np.ndarray:
+        """``(n, 4, 4)``: row i's transform at joint value ``q[i]`` (frame i in frame i-1)."""
+        q = self._q(q)
+        return np.array([dh_matrix(a, al, d, th + qi, self.convention) for (a, al, d, th), qi in zip(self.table, q)])
+
+    def forward_kinematics(self, q) -> np.ndarray:
+        """Frames 0..n in the base frame, ``(n + 1, 4, 4)``; frame 0 is the identity, frame n the end effector."""
+        out = [np.eye(4)]
+        for A in self.link_transforms(q):
+            out.append(out[-1] @ A)
+        return np.array(out)
+
+    def end_transform(self, q) -> np.ndarray:
+        return self.forward_kinematics(q)[-1]
+
+    def end_effector(self, q) -> np.ndarray:
+        return self.forward_kinematics(q)[-1, :3, 3]
+
+    def frames(self, q):
+        """Solver view: a point on each joint axis ``(n + 1, 3)`` (last: end effector), world axes ``(n, 3)``, end rotation."""
+        F = self.forward_kinematics(q)
+        if self.convention == "classic":
+            axes_frames = F[:-1]       # joint i turns about z of frame i-1
+        else:
+            axes_frames = F[1:]        # joint i turns about z of frame i
+        p = np.vstack([axes_frames[:, :3, 3], F[-1, :3, 3]])
+        return p, axes_frames[:, :3, 2].copy(), F[-1, :3, :3].copy()
+
+    def jacobian(self, q, orientation: bool = False) -> np.ndarray:
+        from .jacobian import geometric_jacobian
+
+        return geometric_jacobian(self, q, orientation=orientation)
+
+    def clamp(self, q) -> np.ndarray:
+        q = np.array(self._q(q))
+        if self.limits is not None:
+            q = np.clip(q, self.limits[:, 0], self.limits[:, 1])
+        return q
+
+    # -- as a hierarchy ------------------------------------------------------------------------------
+    def _fixed(self) -> list[np.ndarray]:
+        """G_0..G_n: node j's local transform is G_j R_z(theta_j + q_j); the tip's is G_n."""
+        a, al, d = self.table[:, 0], self.table[:, 1], self.table[:, 2]
+        n = self.n
+        if self.convention == "classic":
+            F = [_tz(d[j]) @ _tx(a[j]) @ _rx(al[j]) for j in range(n)]
+            return [np.eye(4)] + F
+        H = [_rx(al[j]) @ _tx(a[j]) for j in range(n)]
+        return [H[0]] + [_tz(d[j - 1]) @ H[j] for j in range(1, n)] + [_tz(d[n - 1])]
+
+    def to_hierarchy(self) -> tuple[Hierarchy, Pose]:
+        """The arm as a hierarchy ``joint0 .. joint{n-1}, tip`` whose base pose is the DH table at q = 0;
+        each joint turns about its local z. ``forward_kinematics(h, chain.to_revolute().pose(q))`` of
+        the tip equals :meth:`end_transform` (q)."""
+        G = self._fixed()
+        M = [G[j] @ _rz(self.table[j, 3]) for j in range(self.n)] + [G[self.n]]
+        M = np.array(M)
+        names = [f"joint{j}" for j in range(self.n)] + ["tip"]
+        return Hierarchy(names, list(range(-1, self.n))), Pose(M[:, :3, 3], quat_from_matrix(M[:, :3, :3]))
+
+    def to_revolute(self):
+        from .chain import RevoluteChain
+
+        h, pose = self.to_hierarchy()
+        return RevoluteChain(h, pose, joints=h.names[:-1], end="tip", axes=(0, 0, 1), limits=self.limits)
+
+    def __repr__(self) -> str:
+        return f"DHChain({self.n} joints, convention={self.convention!r})"

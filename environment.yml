@@ -1,0 +1,36 @@
+# The course's environment for conda, and for Binder / JupyterHub (repo2docker reads this file).
+# Same packages as pyproject.toml's dependencies and its "test" extra, at the versions pinned in
+# requirements/lock.txt (tests/test_env.py checks both). Everything comes from PyPI through pip so that
+# conda, Binder and `make` install the very same builds; conda only provides Python.
+#   conda env create -f environment.yml && conda activate coursekit
+name: coursekit
+channels:
+  - conda-forge
+dependencies:
+  - python=3.11
+  - pip
+  - pip:
+      # run time: what the notebooks import
+      - numpy==2.4.6
+      - scipy==1.17.1
+      - matplotlib==3.11.2
+      - pillow==13.0.0
+      - ipywidgets==8.1.9
+      - ipykernel==7.4.0
+      - jupyterlab==4.6.7
+      - nbformat==5.11.1
+      - nbclient==0.11.0
+      - pyvista[jupyter]==0.49.3
+      - pygltflib==1.16.5
+      - pooch==1.9.0
+      # tests: `make test`, nbval, the browser test, peer libraries
+      - pytest==9.2.0
+      - pytest-xdist==3.9.0
+      - hypothesis==6.173.2
+      - nbval==0.11.0
+      - playwright==1.66.0
+      - pytransform3d==3.18.0
+      - libigl==2.6.3
+      # every other package at the version `make` uses, then coursekit itself
+      - -r requirements/lock.txt
+      - -e .

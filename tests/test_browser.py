@@ -1,0 +1,298 @@
+"""A student's session, in a real browser: JupyterLab in headless chromium runs a notebook, a slider
+moves, the figure changes.
+
+The test starts its own JupyterLab on a free loopback port, with a token and its own config, runtime
+and settings folders, on a copy of the notebooks (so that nothing it runs is saved into the repo), and
+drives Debian's /usr/bin/chromium through the ``playwright`` package. It never downloads a browser
+(no ``playwright install``). Skipped, with the reason, where chromium or playwright is missing.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import secrets
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.error
+import urllib.request
+from pathlib import Path
+
+import nbformat
+import pytest
+
+pytestmark = pytest.mark.browser
+
+REPO = Path(__file__).resolve().parents[1]
+CHROMIUM = os.environ.get("COURSEKIT_CHROMIUM", "/usr/bin/chromium")
+CHAPTER_04 = REPO / "notebooks" / "04_bind_pose.ipynb"
+IS_ROOT = hasattr(os, "geteuid") and os.geteuid() == 0
+
+# Lab settings for the test: no news pop-up over the toolbar, and no autosave of what the test runs.
+OVERRIDES = {
+    "@jupyterlab/apputils-extension:notification": {"fetchNews": "false", "checkForUpdates": False},
+    "@jupyterlab/docmanager-extension:plugin": {"autosave": False},
+    # Render every cell (no virtual scrolling), so that off-screen cells can be clicked and checked.
+    "@jupyterlab/notebook-extension:tracker": {"windowingMode": "none"},
+}
+IDLE = ".jp-Notebook-ExecutionIndicator[data-status='idle']"
+SLIDER = ".widget-slider .noUi-handle"
+
+
+def _skip_reason() -> str | None:
+    if not Path(CHROMIUM).is_file():
+        return f"{CHROMIUM} not found (apt-get install --no-install-recommends chromium)"
+    try:
+        import playwright.sync_api  # noqa: F401
+    except ImportError:
+        return "the playwright package is not installed (pip install playwright; never `playwright install`)"
+    return None
+
+
+if _skip_reason():
+    pytest.skip(_skip_reason(), allow_module_level=True)
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Lab:
+    """A JupyterLab server of our own, reachable at ``self.url`` with ``self.token``."""
+
+    def __init__(self, root: Path, home: Path):
+        self.root = root
+        self.token = secrets.token_hex(16)
+        self.port = _free_port()
+        self.url = f"http://127.0.0.1:{self.port}"
+        settings = home / "lab-settings"
+        settings.mkdir(parents=True)
+        (settings / "overrides.json").write_text(json.dumps(OVERRIDES))
+        env = dict(os.environ)
+        # Behave like `make lab`, not like CI: the kernels pick their own pyvista backend.
+        for name in ("COURSEKIT_JUPYTER_BACKEND", "PYVISTA_JUPYTER_BACKEND", "CI", "PYTEST_CURRENT_TEST"):
+            env.pop(name, None)
+        env.update(JUPYTER_CONFIG_DIR=str(home / "config"), JUPYTER_RUNTIME_DIR=str(home / "runtime"),
+                   JUPYTER_PLATFORM_DIRS="1")
+        cmd = [sys.executable, "-m", "jupyterlab", "--no-browser", "--ServerApp.ip=127.0.0.1",
+               f"--ServerApp.port={self.port}", "--ServerApp.port_retries=0",
+               f"--IdentityProvider.token={self.token}", f"--ServerApp.root_dir={root}",
+               f"--LabApp.app_settings_dir={settings}", "--LabApp.news_url=", "--ServerApp.open_browser=False"]
+        if IS_ROOT:
+            cmd.append("--allow-root")
+        self.log = open(home / "lab.log", "w")
+        self.proc = subprocess.Popen(cmd, env=env, stdout=self.log, stderr=subprocess.STDOUT,
+                                     cwd=root, start_new_session=True)
+        self.home = home
+        self._wait_up()
+
+    def api(self, path: str, method: str = "GET"):
+        req = urllib.request.Request(f"{self.url}{path}", method=method,
+                                     headers={"Authorization": f"token {self.token}"})
+        with urllib.request.urlopen(req, timeout=30) as resp:
+            body = resp.read()
+        return json.loads(body) if body else None
+
+    def _wait_up(self):
+        for _ in range(600):  # up to a minute on a busy 2-core machine
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"JupyterLab exited ({self.proc.returncode}): {self.read_log()}")
+            try:
+                self.api("/api/status")
+                return
+            except (urllib.error.URLError, ConnectionError, OSError):
+                time.sleep(0.1)
+        raise RuntimeError(f"JupyterLab did not answer on {self.url}: {self.read_log()}")
+
+    def read_log(self) -> str:
+        self.log.flush()
+        return (self.home / "lab.log").read_text()[-3000:]
+
+    def delete_sessions(self):
+        # Kernels outlive a closed page: end them so that the next test starts clean.
+        for session in self.api("/api/sessions") or []:
+            self.api(f"/api/sessions/{session['id']}", method="DELETE")
+
+    def stop(self):
+        try:
+            self.delete_sessions()
+        except (urllib.error.URLError, OSError):
+            pass
+        if self.proc.poll() is None:
+            os.killpg(self.proc.pid, signal.SIGTERM)
+            try:
+                self.proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+                self.proc.wait()
+        self.log.close()
+
+
+@pytest.fixture(scope="module")
+def workspace(tmp_path_factory) -> Path:
+    """A copy of the course's notebooks, plus a small notebook of the test's own."""
+    root = tmp_path_factory.mktemp("lab-root")
+    for folder in ("notebooks", "exercises"):
+        if (REPO / folder).is_dir():
+            shutil.copytree(REPO / folder, root / folder,
+                            ignore=shutil.ignore_patterns(".ipynb_checkpoints"))
+    nb = nbformat.v4.new_notebook()
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nb.cells = [
+        nbformat.v4.new_markdown_cell("A slider redraws a matplotlib figure."),
+        nbformat.v4.new_code_cell(
+            "import ipywidgets as widgets\n"
+            "import matplotlib.pyplot as plt\n"
+            "import numpy as np\n"
+            "import coursekit as ck"),
+        nbformat.v4.new_code_cell(
+            "x = np.linspace(0, 2 * np.pi, 200)\n"
+            "def draw(freq):\n"
+            "    fig, ax = plt.subplots(figsize=(3, 2))\n"
+            "    ax.plot(x, np.sin(freq * x))\n"
+            "    ax.set_title(f'freq = {freq:.1f}')\n"
+            "    plt.show()\n"
+            "slider = widgets.FloatSlider(value=1.0, min=0.5, max=5.0, step=0.5, description='freq')\n"
+            "out = widgets.interactive_output(draw, {'freq': slider})\n"
+            "widgets.VBox([slider, out])"),
+    ]
+    (root / "scratch").mkdir()
+    nbformat.write(nb, root / "scratch" / "slider.ipynb")
+    return root
+
+
+@pytest.fixture(scope="module")
+def lab(workspace, tmp_path_factory):
+    server = Lab(workspace, tmp_path_factory.mktemp("lab-home"))
+    yield server
+    server.stop()
+
+
+@pytest.fixture(scope="module")
+def browser():
+    from playwright.sync_api import sync_playwright
+
+    args = ["--headless", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
+            "--no-first-run", "--disable-dev-shm-usage"]
+    if IS_ROOT:
+        args.append("--no-sandbox")
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=args)
+        yield b
+        b.close()
+
+
+@pytest.fixture
+def page(browser, lab):
+    context = browser.new_context(viewport={"width": 1400, "height": 1000})
+    page = context.new_page()
+    page.set_default_timeout(120_000)
+    errors: list[str] = []
+    page.on("pageerror", lambda exc: errors.append(str(exc)))
+    page.errors = errors
+    yield page
+    context.close()
+    lab.delete_sessions()
+
+
+PROMPTS = ".jp-Notebook .jp-CodeCell .jp-InputPrompt"
+ALL_RUN = f"""() => [...document.querySelectorAll('{PROMPTS}')].every(p => /\\[\\d+\\]/.test(p.textContent))"""
+ANY_STARTED = f"""() => [...document.querySelectorAll('{PROMPTS}')].some(p => /\\[(\\d+|\\*)\\]/.test(p.textContent))"""
+
+
+def _run_all(page) -> None:
+    """Run every cell and wait until the kernel is idle with every code cell executed."""
+    page.wait_for_selector(".jp-Notebook .jp-Cell", state="visible")
+    page.wait_for_selector(IDLE, state="attached")
+    for _attempt in range(5):
+        # The first "Run All Cells" after opening can do nothing until a cell has had focus:
+        # give the first cell focus, run all, and try again if no cell started.
+        first = page.locator(".jp-Notebook .jp-Cell").first
+        first.scroll_into_view_if_needed()
+        first.click()
+        page.locator(".lm-MenuBar-itemLabel", has_text="Run").first.click()
+        page.locator(".lm-Menu-item:not(.lm-mod-disabled) .lm-Menu-itemLabel",
+                     has_text="Run All Cells").first.click()
+        try:
+            page.wait_for_function(ANY_STARTED, polling=250, timeout=10_000)
+        except Exception:  # playwright's TimeoutError: nothing started, so run all again
+            continue
+        page.wait_for_function(ALL_RUN, polling=250)
+        page.wait_for_selector(IDLE, state="attached")
+        return
+    raise AssertionError("Run All Cells did not start any cell in 5 attempts")
+
+
+def _errors_in_outputs(page) -> list[str]:
+    errors = page.locator(".jp-OutputArea-output[data-mime-type='application/vnd.jupyter.stderr'], "
+                          ".jp-RenderedText[data-mime-type='application/vnd.jupyter.error']")
+    texts = [errors.nth(i).inner_text() for i in range(errors.count())]
+    return [t for t in texts if "Traceback" in t or "Error" in t]
+
+
+def _figure_bytes(cell) -> bytes:
+    """The figure next to the slider: the PNG of an <img>, else a screenshot of the cell's output."""
+    images = cell.locator(".jp-OutputArea-output img")
+    if images.count():
+        src = images.last.get_attribute("src") or ""
+        if src.startswith("data:"):
+            return src.encode()
+    canvases = cell.locator(".jp-OutputArea-output canvas, .jp-OutputArea-output iframe")
+    target = canvases.last if canvases.count() else cell.locator(".jp-OutputArea").first
+    return target.screenshot()
+
+
+def _move_slider_and_check_figure(page, path: str) -> None:
+    handle = page.locator(SLIDER).first
+    handle.wait_for(state="visible")
+    cell = page.locator(".jp-Notebook .jp-Cell", has=handle)
+    cell.scroll_into_view_if_needed()
+    page.wait_for_timeout(500)  # let the first draw land before taking the "before" picture
+    before = _figure_bytes(cell)
+    handle.click()
+    for _ in range(3):
+        handle.press("ArrowRight")
+    for _ in range(120):  # the kernel redraws: poll for the new figure, up to a minute
+        page.wait_for_timeout(500)
+        page.wait_for_selector(IDLE, state="attached")
+        after = _figure_bytes(cell)
+        if after != before:
+            break
+    assert after != before, f"{path}: moving the slider did not change the figure"
+    assert not _errors_in_outputs(page), f"{path}: errors after moving the slider: {_errors_in_outputs(page)}"
+
+
+def _open(page, lab, path: str) -> None:
+    page.goto(f"{lab.url}/lab/tree/{path}?token={lab.token}")
+    page.wait_for_selector(".jp-Notebook", state="visible")
+
+
+def test_lab_page_is_served_with_the_token(lab):
+    req = urllib.request.Request(f"{lab.url}/lab?token={lab.token}")
+    with urllib.request.urlopen(req, timeout=30) as resp:
+        html = resp.read().decode()
+    assert resp.status == 200 and "JupyterLab" in html
+    assert "fetchNews" in json.dumps(lab.api("/lab/api/settings/@jupyterlab/apputils-extension:notification"))
+
+
+def test_slider_redraws_a_matplotlib_figure(page, lab):
+    _open(page, lab, "scratch/slider.ipynb")
+    _run_all(page)
+    assert not _errors_in_outputs(page), _errors_in_outputs(page)
+    _move_slider_and_check_figure(page, "scratch/slider.ipynb")
+    assert lab.api("/api/sessions"), "the notebook's kernel should be running"
+
+
+@pytest.mark.skipif(not CHAPTER_04.is_file(), reason="notebooks/04_bind_pose.ipynb does not exist yet")
+def test_chapter_04_runs_and_its_slider_moves_the_figure(page, lab):
+    path = "notebooks/04_bind_pose.ipynb"
+    _open(page, lab, path)
+    _run_all(page)
+    assert not _errors_in_outputs(page), f"{path}: {_errors_in_outputs(page)}"
+    _move_slider_and_check_figure(page, path)
