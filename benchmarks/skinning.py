@@ -14,6 +14,11 @@ Sections (one function each; append new ones to SECTIONS):
   * the memory-bandwidth floor: bytes that must move per frame (read vertices, joint indices and weights,
     write the result) divided by the copy bandwidth.
 
+- ``dqs``: dual quaternion skinning, the same sizes, random rigid transforms: coursekit ``ck.skinning.dqs``
+  against libigl 2.5.1's ``igl.dqs`` (run in its own venv, ``.cache/igl251``, made on first use), numpy
+  blending + pytransform3d's ``batch_dq_prod_vector``, and ``lbs``. Targets (issue 7, part 6): dqs <=
+  libigl's, and >= 10 times faster than numpy + pytransform3d.
+
 Targets at 1M vertices (issue 5, part 8): coursekit <= 1/5 of libigl's per-frame time, and no slower
 than the CSR product.
 """
@@ -148,9 +153,135 @@ def section_lbs(args, results: dict) -> None:
     print(f"(bytes moved per vertex: {moved // big['n']}; joint indices as {J.dtype}; cpu count {os.cpu_count()})")
 
 
+# --------------------------------------------------------------------------------------------------
+# dqs (chapter 09)
+# --------------------------------------------------------------------------------------------------
+
+IGL_VERSION = "2.5.1"  # the last libigl on PyPI with dqs; coursekit's main venv has a newer one without it
+
+_IGL_CHILD = r"""
+import json, sys, time
+import numpy as np
+import igl
+d = np.load(sys.argv[1])
+V, J, W, q, t = d["V"], d["J"], d["W"], d["q"], d["t"]
+dense = np.zeros((len(V), len(q)))
+np.add.at(dense, (np.repeat(np.arange(len(V)), J.shape[1]), J.ravel()), W.ravel())
+xyzw = np.ascontiguousarray(q[:, [1, 2, 3, 0]])       # libigl's quaternions are (x, y, z, w)
+t = np.ascontiguousarray(t)
+best = float("inf")
+for _ in range(int(sys.argv[3]) + 1):                  # the first call is a warm-up
+    t0 = time.perf_counter()
+    U = igl.dqs(V, dense, xyzw, t)
+    best = min(best, time.perf_counter() - t0)
+np.save(sys.argv[2], U)
+print(json.dumps({"seconds": best, "version": igl.__version__}))
+"""
+
+
+def igl_python() -> str | None:
+    """The interpreter of a venv with libigl 2.5.1 under ``.cache/igl251``, created on first use (None if that fails)."""
+    import subprocess
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / ".cache" / "igl251"
+    py = root / "bin" / "python"
+    if not py.exists():
+        print(f"creating {root} with libigl=={IGL_VERSION} (once) ...", flush=True)
+        try:
+            subprocess.run([sys.executable, "-m", "venv", str(root)], check=True, capture_output=True, timeout=300)
+            subprocess.run([str(py), "-m", "pip", "install", "-q", f"libigl=={IGL_VERSION}", "numpy"], check=True,
+                           capture_output=True, timeout=900)
+        except Exception as exc:  # no network, no wheel for this Python: report and skip that column
+            print(f"  could not set up libigl {IGL_VERSION}: {exc}")
+            return None
+    return str(py)
+
+
+def _rigid_problem(n: int, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    V = rng.normal(size=(n, 3))
+    J = rng.integers(0, BONES, size=(n, INFLUENCES))
+    W = rng.random((n, INFLUENCES)) + 1e-3
+    W /= W.sum(1, keepdims=True)
+    q = rng.normal(size=(BONES, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    t = rng.normal(size=(BONES, 3))
+    return V, J, W, q, t, ck.trs_to_matrix(t, q)
+
+
+def _numpy_pytransform3d(V, J, W, S):
+    """The peer recipe: blend with numpy (with the sign check), then pytransform3d's batch_dq_prod_vector."""
+    from pytransform3d.trajectories import batch_dq_prod_vector
+
+    dq = ck.transforms.dq_from_matrix(S)[J]                    # (v, k, 8)
+    pivot = dq[np.arange(len(J)), np.argmax(W, axis=1), :4]
+    sign = np.where(np.einsum("vki,vi->vk", dq[..., :4], pivot) < 0, -1.0, 1.0)
+    blend = np.einsum("vk,vki->vi", W * sign, dq)
+    blend /= np.linalg.norm(blend[:, :4], axis=1, keepdims=True)
+    return batch_dq_prod_vector(blend, V)
+
+
+def bench_dqs(sizes, repeat: int) -> list[dict]:
+    """Time ``ck.skinning.dqs`` against libigl 2.5.1's ``igl.dqs``, numpy + pytransform3d, and ``lbs``."""
+    import json
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
+    print(f"\ndqs: {INFLUENCES} influences, {BONES} bones (random rigid transforms), float64; best of {repeat}")
+    py = igl_python()
+    print(f"{'vertices':>10} {'coursekit':>10} {'libigl':>10} {'np+pt3d':>10} {'lbs':>10} {'ck/libigl':>9} "
+          f"{'pt3d/ck':>8} {'dqs/lbs':>8}")
+    rows = []
+    for n in sizes:
+        V, J, W, q, t, S = _rigid_problem(n)
+        fns = {"ck": lambda: ck.skinning.dqs(V, J, W, S), "lbs": lambda: ck.skinning.lbs(V, J, W, S)}
+        ref = fns["ck"]()
+        # the peer recipe is slow: time it on at most 200k vertices and scale linearly
+        m = min(n, 200_000)
+        peer = _numpy_pytransform3d(V[:m], J[:m], W[:m], S)
+        assert np.allclose(peer, ref[:m], atol=1e-10), "numpy + pytransform3d disagrees"
+        t_ck = interleaved(fns, repeat)
+        t_peer = best_time(lambda: _numpy_pytransform3d(V[:m], J[:m], W[:m], S), max(1, repeat // 3)) * n / m
+        t_igl = np.nan
+        if py is not None:
+            with tempfile.TemporaryDirectory() as tmp:
+                np.savez(Path(tmp) / "in.npz", V=V, J=J, W=W, q=q, t=t)
+                out = subprocess.run([py, "-c", _IGL_CHILD, str(Path(tmp) / "in.npz"), str(Path(tmp) / "out.npy"), str(repeat)],
+                                     capture_output=True, text=True, timeout=1800)
+                if out.returncode == 0:
+                    t_igl = json.loads(out.stdout.strip().splitlines()[-1])["seconds"]
+                    U = np.load(Path(tmp) / "out.npy")
+                    # libigl skips the sign check: compare where no influence pair of a vertex is antipodal
+                    qq = q[J][..., None, :, :] * q[J][..., :, None, :]
+                    same_side = np.all(qq.sum(-1) >= 0, axis=(1, 2))
+                    assert np.allclose(U[same_side], ref[same_side], atol=1e-9), "libigl disagrees"
+                    print(f"  (libigl agrees on the {same_side.mean():.0%} of vertices that need no sign flip)")
+                else:
+                    print(f"  libigl failed: {out.stderr.strip().splitlines()[-1] if out.stderr else out.returncode}")
+            t_ck = {k: min(v, w) for (k, v), w in zip(t_ck.items(), interleaved(fns, repeat).values())}
+        rows.append({"n": n, "ck": t_ck["ck"], "igl": t_igl, "numpy_pytransform3d": t_peer, "lbs": t_ck["lbs"]})
+        print(f"{n:>10,} {t_ck['ck'] * 1e3:>8.1f}ms {t_igl * 1e3:>8.1f}ms {t_peer * 1e3:>8.1f}ms {t_ck['lbs'] * 1e3:>8.1f}ms "
+              f"{t_ck['ck'] / t_igl:>9.3f} {t_peer / t_ck['ck']:>8.1f} {t_ck['ck'] / t_ck['lbs']:>8.2f}")
+    big = max(rows, key=lambda r: r["n"])
+    ok_igl = not np.isfinite(big["igl"]) or big["ck"] <= big["igl"]
+    ok_peer = big["numpy_pytransform3d"] >= 10 * big["ck"]
+    print(f"targets at {big['n']:,} vertices: dqs <= libigl {IGL_VERSION} dqs: {'yes' if ok_igl else 'NO'} "
+          f"({big['ck'] / big['igl']:.3f}); dqs <= numpy+pytransform3d / 10: {'yes' if ok_peer else 'NO'} "
+          f"({big['numpy_pytransform3d'] / big['ck']:.1f}x); dqs / lbs = {big['ck'] / big['lbs']:.2f}")
+    print("(coursekit's dqs checks the weights and does the sign check; libigl's does neither and takes dense weights)")
+    return rows
+
+
+def section_dqs(args, results: dict) -> None:
+    results["dqs"] = bench_dqs(args.sizes, args.repeat)
+
+
 SECTIONS = {
     "bandwidth": section_bandwidth,
     "lbs": section_lbs,
+    "dqs": section_dqs,
 }
 
 

@@ -46,6 +46,25 @@ def _key_interval(times: np.ndarray, t: float) -> tuple[int, float]:
     return i, float((t - times[i]) / dt) if dt > 0 else 0.0
 
 
+def _slerp(a: np.ndarray, b: np.ndarray, u: float) -> np.ndarray:
+    """Slerp of two quaternions on the shorter arc (one key pair; the batched one is transforms.quat_slerp)."""
+    na, nb = np.sqrt(a @ a), np.sqrt(b @ b)
+    if not (na > 1e-12 and nb > 1e-12):
+        return quat_slerp(a, b, u)  # raises the proper QuaternionError
+    a, b = a / na, b / nb
+    d = float(a @ b)
+    if d < 0.0:
+        b, d = -b, -d
+    d = min(d, 1.0)
+    omega = np.arccos(d)
+    so = np.sin(omega)
+    if so < 1e-9:
+        q = (1.0 - u) * a + u * b
+    else:
+        q = (np.sin((1.0 - u) * omega) / so) * a + (np.sin(u * omega) / so) * b
+    return q / np.sqrt(q @ q)
+
+
 def _hermite(v0, b0, v1, a1, u: float, dt: float):
     r"""glTF CUBICSPLINE: :math:`p(u) = (2u^3-3u^2+1)v_0 + (u^3-2u^2+u)\,\Delta t\,b_0 + (-2u^3+3u^2)v_1 + (u^3-u^2)\,\Delta t\,a_1`."""
     u2, u3 = u * u, u * u * u
@@ -80,7 +99,14 @@ class Track:
     interpolation: str = "LINEAR"
 
     def check(self) -> None:
-        """Raise :class:`AnimationError` (naming the node and the channel) if the keys are unusable."""
+        """Raise :class:`AnimationError` (naming the node and the channel) if the keys are unusable.
+
+        A track that passed is remembered (until its ``times`` or ``values`` are replaced), so that
+        sampling every frame does not repeat the checks.
+        """
+        stamp = (id(self.times), id(self.values), self.path, self.interpolation)
+        if getattr(self, "_checked", None) == stamp:
+            return
         where = f"track of node {self.node}, {self.path!r}"
         if self.path not in _PATHS:
             raise AnimationError(f"{where}: unknown path; use 'translation', 'rotation' or 'scale'")
@@ -99,6 +125,7 @@ class Track:
         if np.any(np.diff(t) < 0):
             i = int(np.flatnonzero(np.diff(t) < 0)[0]) + 1
             raise AnimationError(f"{where}: key {i} at {t[i]} s comes before key {i - 1} at {t[i - 1]} s; sort the keys")
+        object.__setattr__(self, "_checked", stamp)
 
     def sample(self, time: float) -> np.ndarray:
         r"""The channel's value at ``time`` seconds (clamped to the first and last key).
@@ -133,7 +160,7 @@ class Track:
             elif u == 1.0:
                 out = v[i + 1].copy()
             elif rot:
-                out = quat_slerp(v[i], v[i + 1], u)
+                out = _slerp(v[i], v[i + 1], u)
             else:
                 out = (1.0 - u) * v[i] + u * v[i + 1]
         if rot:

@@ -9,6 +9,7 @@ drives Debian's /usr/bin/chromium through the ``playwright`` package. It never d
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import secrets
@@ -17,6 +18,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 import urllib.error
 import urllib.request
@@ -192,41 +194,64 @@ def browser():
 def page(browser, lab):
     context = browser.new_context(viewport={"width": 1400, "height": 1000})
     page = context.new_page()
-    page.set_default_timeout(120_000)
-    errors: list[str] = []
-    page.on("pageerror", lambda exc: errors.append(str(exc)))
-    page.errors = errors
+    page.set_default_timeout(float(os.environ.get("COURSEKIT_BROWSER_TIMEOUT_MS", 120_000)))
     yield page
     context.close()
     lab.delete_sessions()
 
 
+@contextlib.contextmanager
+def _screenshot_on_failure(page, lab, tmp_path):
+    """Keep a screenshot and the server log of a failure: a browser test is hard to debug without."""
+    try:
+        yield
+    except BaseException:
+        shot = Path(tempfile.gettempdir()) / "coursekit-browser" / f"{tmp_path.name}.png"
+        shot.parent.mkdir(exist_ok=True)
+        try:
+            page.screenshot(path=str(shot))
+        except Exception:
+            pass
+        print(f"screenshot at the failure: {shot}\nJupyterLab log (end):\n{lab.read_log()}")
+        raise
+
+
 PROMPTS = ".jp-Notebook .jp-CodeCell .jp-InputPrompt"
 ALL_RUN = f"""() => [...document.querySelectorAll('{PROMPTS}')].every(p => /\\[\\d+\\]/.test(p.textContent))"""
+NONE_RUN = f"""() => [...document.querySelectorAll('{PROMPTS}')].every(p => !/\\[(\\d+|\\*)\\]/.test(p.textContent))"""
 ANY_STARTED = f"""() => [...document.querySelectorAll('{PROMPTS}')].some(p => /\\[(\\d+|\\*)\\]/.test(p.textContent))"""
 
 
+def _menu(page, menu: str, item: str) -> None:
+    page.locator(".lm-MenuBar-itemLabel", has_text=menu).first.click()
+    page.locator(".lm-Menu-item:not(.lm-mod-disabled) .lm-Menu-itemLabel", has_text=item).first.click()
+
+
 def _run_all(page) -> None:
-    """Run every cell and wait until the kernel is idle with every code cell executed."""
+    """Clear the stored outputs, run every cell, wait until the kernel is idle with every cell run."""
     page.wait_for_selector(".jp-Notebook .jp-Cell", state="visible")
     page.wait_for_selector(IDLE, state="attached")
     for _attempt in range(5):
-        # The first "Run All Cells" after opening can do nothing until a cell has had focus:
-        # give the first cell focus, run all, and try again if no cell started.
+        # The first menu command after opening can do nothing until a cell has had focus: give the
+        # first cell focus, clear the stored outputs (their prompts would look like a finished
+        # run), run all, and try again if no cell started.
         first = page.locator(".jp-Notebook .jp-Cell").first
         first.scroll_into_view_if_needed()
         first.click()
-        page.locator(".lm-MenuBar-itemLabel", has_text="Run").first.click()
-        page.locator(".lm-Menu-item:not(.lm-mod-disabled) .lm-Menu-itemLabel",
-                     has_text="Run All Cells").first.click()
+        _menu(page, "Edit", "Clear Outputs of All Cells")
+        try:
+            page.wait_for_function(NONE_RUN, polling=250, timeout=10_000)
+        except Exception:  # playwright's TimeoutError: the outputs are still there, try again
+            continue
+        _menu(page, "Run", "Run All Cells")
         try:
             page.wait_for_function(ANY_STARTED, polling=250, timeout=10_000)
-        except Exception:  # playwright's TimeoutError: nothing started, so run all again
+        except Exception:
             continue
         page.wait_for_function(ALL_RUN, polling=250)
         page.wait_for_selector(IDLE, state="attached")
         return
-    raise AssertionError("Run All Cells did not start any cell in 5 attempts")
+    raise AssertionError("Clear Outputs / Run All Cells did not take effect in 5 attempts")
 
 
 def _errors_in_outputs(page) -> list[str]:
@@ -237,15 +262,18 @@ def _errors_in_outputs(page) -> list[str]:
 
 
 def _figure_bytes(cell) -> bytes:
-    """The figure next to the slider: the PNG of an <img>, else a screenshot of the cell's output."""
+    """The figure next to the slider: the PNG of its <img>, else a screenshot of its canvas or iframe.
+
+    Never a screenshot of the whole output area: the slider itself is in it and moves.
+    """
     images = cell.locator(".jp-OutputArea-output img")
     if images.count():
         src = images.last.get_attribute("src") or ""
-        if src.startswith("data:"):
-            return src.encode()
-    canvases = cell.locator(".jp-OutputArea-output canvas, .jp-OutputArea-output iframe")
-    target = canvases.last if canvases.count() else cell.locator(".jp-OutputArea").first
-    return target.screenshot()
+        return src.encode() if src.startswith("data:") else images.last.screenshot()
+    views = cell.locator(".jp-OutputArea-output canvas, .jp-OutputArea-output iframe")
+    if views.count():
+        return views.last.screenshot()
+    raise AssertionError("no figure (img, canvas or iframe) in the cell of the slider")
 
 
 def _move_slider_and_check_figure(page, path: str) -> None:
@@ -269,7 +297,8 @@ def _move_slider_and_check_figure(page, path: str) -> None:
 
 
 def _open(page, lab, path: str) -> None:
-    page.goto(f"{lab.url}/lab/tree/{path}?token={lab.token}")
+    # ?reset: start from an empty workspace, not with the tabs that an earlier test left open
+    page.goto(f"{lab.url}/lab/tree/{path}?reset&token={lab.token}")
     page.wait_for_selector(".jp-Notebook", state="visible")
 
 
@@ -281,18 +310,20 @@ def test_lab_page_is_served_with_the_token(lab):
     assert "fetchNews" in json.dumps(lab.api("/lab/api/settings/@jupyterlab/apputils-extension:notification"))
 
 
-def test_slider_redraws_a_matplotlib_figure(page, lab):
-    _open(page, lab, "scratch/slider.ipynb")
-    _run_all(page)
-    assert not _errors_in_outputs(page), _errors_in_outputs(page)
-    _move_slider_and_check_figure(page, "scratch/slider.ipynb")
-    assert lab.api("/api/sessions"), "the notebook's kernel should be running"
+def test_slider_redraws_a_matplotlib_figure(page, lab, tmp_path):
+    with _screenshot_on_failure(page, lab, tmp_path):
+        _open(page, lab, "scratch/slider.ipynb")
+        _run_all(page)
+        assert not _errors_in_outputs(page), _errors_in_outputs(page)
+        _move_slider_and_check_figure(page, "scratch/slider.ipynb")
+        assert lab.api("/api/sessions"), "the notebook's kernel should be running"
 
 
 @pytest.mark.skipif(not CHAPTER_04.is_file(), reason="notebooks/04_bind_pose.ipynb does not exist yet")
-def test_chapter_04_runs_and_its_slider_moves_the_figure(page, lab):
+def test_chapter_04_runs_and_its_slider_moves_the_figure(page, lab, tmp_path):
     path = "notebooks/04_bind_pose.ipynb"
-    _open(page, lab, path)
-    _run_all(page)
-    assert not _errors_in_outputs(page), f"{path}: {_errors_in_outputs(page)}"
-    _move_slider_and_check_figure(page, path)
+    with _screenshot_on_failure(page, lab, tmp_path):
+        _open(page, lab, path)
+        _run_all(page)
+        assert not _errors_in_outputs(page), f"{path}: {_errors_in_outputs(page)}"
+        _move_slider_and_check_figure(page, path)

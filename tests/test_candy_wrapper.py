@@ -88,3 +88,33 @@ def test_figures_draw():
                 V.plot_complex_rotation(), V.plot_dual_derivative(lambda x: ck.numbers.sin(x) * x, 1.0)):
         assert fig.axes
         plt.close(fig)
+
+
+def test_chapter_09_app_updates_headless():
+    from coursekit.viz.widgets import ch09
+
+    app = ch09.candy_wrapper_app(backend="matplotlib")
+    first = app.view.value
+    assert app.backend == "matplotlib" and first and app.plot.value
+    assert "LBS <b>0.259</b>" in app.readout.value  # 150 degrees: |cos 75 deg|
+    app.angle.value = 200.0
+    assert "Past 180" in app.readout.value and app.view.value != first
+    app.motion.value = "bend"
+    assert app.angle.max == 120 and app.angle.value == 120
+    app.angle.value = 90.0
+    assert "LBS <b>0.707</b>, DQS <b>1.000</b>" in app.readout.value
+
+
+def test_chapter_08_playground_headless():
+    from coursekit.viz.widgets import ch08
+
+    app = ch08.dual_playground("x**3 - 2*x", 2.0)
+    assert "f'(2) = <b>10</b>" in app.result.value and app.image.value
+    app.expression.value = "__import__('os')"
+    assert "unknown name" in app.result.value
+    app.expression.value = "log(x)"
+    app.x.value = -1.0
+    assert "NumberError" in app.result.value
+    f = ch08.evaluate_expression("x^2 * sin(x)")
+    value, slope = ck.numbers.derivative(f, 1.3)
+    assert math.isclose(slope, 2 * 1.3 * math.sin(1.3) + 1.3**2 * math.cos(1.3), rel_tol=1e-14)

@@ -189,6 +189,12 @@ def test_show_matrices_marks_identity():
     with pytest.raises(ShapeError, match="3 names for 17 matrices"):
         ck.viz.show_matrices(B, ["a", "b", "c"])
     assert len(ck.viz.show_matrices(np.eye(4)).axes) == 1
+    with pytest.raises(ShapeError, match="select: no matrix named 'knee'"):
+        ck.viz.show_matrices(B, body.names, select=["knee"])
+    with pytest.raises(ShapeError, match="select: index 40 is out of range for 17 matrices"):
+        ck.viz.show_matrices(B, body.names, select=[40])
+    with pytest.raises(ShapeError, match=r"expected \(n, 4, 4\) or \(4, 4\)"):
+        ck.viz.show_matrices(np.eye(3))
 
 
 def test_identity_deviation_and_its_plot():
@@ -220,17 +226,21 @@ def test_bind_pose_app_redraws_on_every_slider_change():
     import ipywidgets as W
 
     app = ck.viz.widgets.ch04.bind_pose_app()
-    assert isinstance(app.image, W.Image) and app.image.value[:8] == b"\x89PNG\r\n\x1a\n"
+    assert isinstance(app.output, W.Output) and app.png[:8] == b"\x89PNG\r\n\x1a\n"
     assert all(isinstance(s, W.IntSlider) for s in app.sliders.values())
     assert "none (base pose: every S = I)" in app.readout.value
-    before = app.image.value
+    before = app.png
     app.sliders["l_elbow"].value = 45
-    after = app.image.value
+    after = app.png
     assert after != before
+    import base64
+
+    (shown,) = app.output.outputs  # one image, replaced in place
+    assert base64.b64decode(shown["data"]["image/png"]) == after
     assert "l_elbow, l_hand" in app.readout.value
     np.testing.assert_allclose(app.state.S[app.skeleton.hierarchy.index("l_shoulder")], I4, atol=1e-12)
     app.sliders["l_elbow"].value = 50
-    assert app.image.value != after  # a small step redraws too
+    assert app.png != after  # a small step redraws too
     app.show.value = "pelvis"
     app._on_reset(None)
     assert all(s.value == 0 for s in app.sliders.values())
@@ -248,15 +258,15 @@ def test_bind_pose_app_on_the_arm():
 def test_combine_app_modes():
     app = ck.viz.widgets.ch03.combine_app()
     assert "the current pose is the base pose" in app.readout.value
-    first = app.image.value
+    first = app.png
     app.sliders["elbow rot"].value = 30
-    assert app.image.value != first
+    assert app.png != first
     assert "apart by 0.000 m" in app.readout.value  # rotations agree in both modes
     app.sliders["elbow dx"].value = 0.3
     assert "apart by 0.000 m" not in app.readout.value
-    shown = app.image.value
+    shown = app.png
     app.mode.value = "add"
-    assert app.image.value != shown
+    assert app.png != shown
     d = app.delta()
     assert d.translation[1].tolist() == [0.3, 0.0, 0.0]
 

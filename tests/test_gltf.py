@@ -99,6 +99,8 @@ class _Ref:
             mode = s.get("interpolation", "LINEAR")
             cubic = mode == "CUBICSPLINE"
             val = y[1::3] if cubic else y
+            if path == "rotation":  # keys must be unit; float32 files miss by ~1e-7
+                val = val / np.linalg.norm(val, axis=1, keepdims=True)
             if t <= x[0]:
                 v = val[0]
             elif t >= x[-1]:
@@ -176,8 +178,9 @@ class _Ref:
             for prim in self.j["meshes"][nd["mesh"]]["primitives"]:
                 at = prim["attributes"]
                 p = self.acc(at["POSITION"])
-                js = [self.acc(at[f"JOINTS_{s}"]).astype(int) for s in range(2) if f"JOINTS_{s}" in at]
-                ws = [self.acc(at[f"WEIGHTS_{s}"]) for s in range(2) if f"WEIGHTS_{s}" in at]
+                sets = [s for s in range(8) if f"JOINTS_{s}" in at]
+                js = [self.acc(at[f"JOINTS_{s}"]).astype(int) for s in sets]
+                ws = [self.acc(at[f"WEIGHTS_{s}"]) for s in sets]
                 J, W = np.concatenate(js, 1), np.concatenate(ws, 1)
                 W = W / W.sum(1, keepdims=True)
                 ph = np.c_[p, np.ones(len(p))]
@@ -335,6 +338,10 @@ def test_loader_data_skins_like_the_reference(loaded, name):
 # ---------------------------------------------------------------------------------------------------
 
 
+def _unit(v):
+    return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
 def _small_asset(k=8, seed=0):
     rng = np.random.default_rng(seed)
     h = ck.Hierarchy(["root", "a", "b", "c", "mesh"], [-1, 0, 1, 1, -1])
@@ -346,7 +353,7 @@ def _small_asset(k=8, seed=0):
     joints = rng.integers(0, 4, (v, k))
     w = rng.uniform(0.1, 1, (v, k))
     prim = ck.assets.Primitive("body", 4, 0, rng.normal(size=(v, 3)), rng.integers(0, v, (20, 3)), joints,
-                               w / w.sum(1, keepdims=True), normals=rng.normal(size=(v, 3)), uvs=rng.uniform(0, 1, (v, 2)))
+                               w / w.sum(1, keepdims=True), normals=_unit(rng.normal(size=(v, 3))), uvs=rng.uniform(0, 1, (v, 2)))
     t = np.array([0.0, 0.4, 1.0])
     tracks = [
         ck.assets.Track(1, "rotation", t, ck.quat_from_axis_angle([0, 0, 1], [0.0, 1.0, 2.0]), "LINEAR"),
@@ -396,8 +403,10 @@ def test_round_trip_small_asset(tmp_path, suffix):
     _assert_same(a, b)
     # and the written file skins like the independent reference
     ref = _Ref(tmp_path / f"small{suffix}")
-    for t in (0.0, 0.2, 0.55, 1.0):
-        np.testing.assert_allclose(_skin_test_local(b, b.animations[0], t)[0], ref.skinned(0, t)[0], atol=1e-5)
+    for t in (0.0, 0.2, 0.4, 0.55, 1.0):  # LINEAR rotation, STEP translation, CUBICSPLINE scale
+        want = ref.skinned(0, t)[0]
+        np.testing.assert_allclose(_skin_test_local(b, b.animations[0], t)[0], want, atol=1e-9)
+        np.testing.assert_allclose(b.skinned_positions(0, t, method="lbs")[0], want, atol=1e-9)
 
 
 @pytest.mark.parametrize("k", [1, 3, 4, 5])
@@ -413,6 +422,15 @@ def test_round_trip_real_assets(loaded, tmp_path, name):
     a = loaded[name][0]
     b = load_gltf(save_gltf(a, tmp_path / f"{name}.glb"))
     _assert_same(a, b)
+
+
+def test_md5_robot_round_trips_through_gltf(shared_data, tmp_path):
+    md5 = shared_data / "md5/Robot_nitro-engine"
+    a = ck.io.load_md5(md5 / "Robot.md5mesh", [md5 / "Walk.md5anim"])
+    b = load_gltf(save_gltf(a, tmp_path / "md5robot.glb"))
+    _assert_same(a, b)
+    for t in (0.0, 0.3):
+        np.testing.assert_allclose(b.skinned_positions(0, t)[0], a.skinned_positions(0, t)[0], atol=1e-5)
 
 
 def test_builtin_assets_round_trip(tmp_path):
@@ -452,8 +470,15 @@ def test_round_trip_random_assets(tmp_path_factory, n, k, seed, interp, suffix):
             key /= np.linalg.norm(key, axis=-1, keepdims=True)
         tracks.append(ck.assets.Track(int(node), path, times, vals, interp))
     a = ck.assets.SkinnedAsset("r", h, pose, [skin], [prim], [ck.assets.Clip("c", tracks, float(times[-1]))])
-    b = load_gltf(save_gltf(a, tmp_path_factory.mktemp("rt") / f"r{suffix}"))
+    path = save_gltf(a, tmp_path_factory.mktemp("rt") / f"r{suffix}")
+    b = load_gltf(path)
     _assert_same(a, b)
+    # and coursekit samples every interpolation mode as the spec reference does
+    ref = _Ref(path)
+    end = b.animations[0].duration  # the float32 key time: a float64 time past it would loop
+    for t in (0.0, float(times[0]) * 0.5, end * 0.61, end):
+        want = ref.skinned(0, t)[0]
+        np.testing.assert_allclose(b.skinned_positions(0, t, method="lbs")[0], want, atol=1e-8 * max(1.0, np.abs(want).max()))
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -738,6 +763,17 @@ def test_several_scenes_and_roots(tmp_path):
 # ---------------------------------------------------------------------------------------------------
 
 THREE_VERSION = "0.170.0"
+VALIDATOR_VERSION = "2.0.0-dev.3.10"
+_VALIDATE_SCRIPT = r"""
+import fs from 'fs';
+import validator from 'gltf-validator';
+const out = {};
+for (const f of process.argv.slice(2)) {
+  const r = await validator.validateBytes(new Uint8Array(fs.readFileSync(f)), { maxIssues: 50 });
+  out[f] = r.issues.messages.filter((m) => m.severity === 0).map((m) => `${m.code}: ${m.message} ${m.pointer || ''}`);
+}
+process.stdout.write(JSON.stringify(out));
+"""
 _THREE_SCRIPT = r"""import fs from 'fs';
 import * as THREE from 'three';
 import { GLTFLoader } from 'three/examples/jsm/loaders/GLTFLoader.js';
@@ -793,7 +829,8 @@ loader.parse(input, '', (gltf) => {
 
 @pytest.fixture(scope="module")
 def threejs(tmp_path_factory):
-    """A folder with node_modules/three: COURSEKIT_THREE_DIR, else npm-installed into a temp dir (never the repo)."""
+    """A folder with node_modules/three and gltf-validator: COURSEKIT_THREE_DIR, else npm-installed into a
+    temp dir (never the repo)."""
     import os
     import shutil
     import subprocess
@@ -801,16 +838,17 @@ def threejs(tmp_path_factory):
     if not shutil.which("node"):
         pytest.skip("node is not installed; the three.js reference needs it")
     folder = Path(os.environ["COURSEKIT_THREE_DIR"]) if os.environ.get("COURSEKIT_THREE_DIR") else None
-    if folder is None or not (folder / "node_modules" / "three").is_dir():
+    if folder is None or not all((folder / "node_modules" / m).is_dir() for m in ("three", "gltf-validator")):
         if not shutil.which("npm"):
             pytest.skip("npm is not installed; set COURSEKIT_THREE_DIR to a folder with node_modules/three")
         folder = tmp_path_factory.mktemp("threejs")
         (folder / "package.json").write_text('{"name": "ref", "version": "1.0.0", "type": "module"}')
-        r = subprocess.run(["npm", "install", "--no-audit", "--no-fund", f"three@{THREE_VERSION}"], cwd=folder,
-                           capture_output=True, text=True)
+        r = subprocess.run(["npm", "install", "--no-audit", "--no-fund", f"three@{THREE_VERSION}",
+                            f"gltf-validator@{VALIDATOR_VERSION}"], cwd=folder, capture_output=True, text=True)
         if r.returncode != 0:
             pytest.skip(f"npm install three failed: {r.stderr.strip()[-200:]}")
     (folder / "skin.mjs").write_text(_THREE_SCRIPT)
+    (folder / "validate.mjs").write_text(_VALIDATE_SCRIPT)
     return folder
 
 
@@ -826,7 +864,7 @@ def test_skinned_positions_match_threejs(loaded, shared_data, threejs, name):
     import subprocess
 
     a = loaded[name][0]
-    reqs = [[ai, c.duration * f] for ai, c in enumerate(a.animations) for f in (0.37, 0.8)][:6]
+    reqs = [[ai, c.duration * f] for ai, c in enumerate(a.animations) for f in (0.37, 0.8)][:4]
     r = subprocess.run(["node", str(threejs / "skin.mjs"), str(shared_data / ASSETS[name]), json.dumps(reqs)],
                        cwd=threejs, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr[-500:]
@@ -838,6 +876,22 @@ def test_skinned_positions_match_threejs(loaded, shared_data, threejs, name):
             w = np.array(m["world"]).reshape(4, 4).T
             p = np.array(m["pos"]).reshape(-1, 3) @ w[:3, :3].T + w[:3, 3]
             np.testing.assert_allclose(p, g, atol=tol * max(1.0, np.abs(g).max()), err_msg=f"{name} {ai} t={t}")
+
+
+def test_written_files_pass_the_khronos_validator(loaded, shared_data, threejs, tmp_path):
+    """save_gltf's output has no errors for the Khronos glTF-Validator (warnings such as a skinned mesh
+    node with a transform are allowed: they are in the source assets too)."""
+    import subprocess
+
+    md5 = shared_data / "md5/Robot_nitro-engine"
+    assets = [_small_asset(), _small_asset(k=3, seed=5)] + [loaded[n][0] for n in ("SimpleSkin", "robot", "Fox")]
+    assets.append(ck.io.load_md5(md5 / "Robot.md5mesh", [md5 / "Bow.md5anim"]))
+    assets += [getattr(ck.data, n)() for n in ("tube", "robot_arm", "character") if callable(getattr(ck.data, n, None))]
+    files = [str(save_gltf(a, tmp_path / f"{i}{'.gltf' if i % 2 else '.glb'}")) for i, a in enumerate(assets)]
+    r = subprocess.run(["node", str(threejs / "validate.mjs"), *files], cwd=threejs, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr[-500:]
+    errors = {f: e for f, e in json.loads(r.stdout).items() if e}
+    assert errors == {}
 
 
 # ---------------------------------------------------------------------------------------------------

@@ -441,3 +441,36 @@ def test_bind_pose_matrices_wrong_pose_length():
     h = Hierarchy(["a", "b", "c"], [-1, 0, 0])
     with pytest.raises(PoseError, match="base_pose has 2 nodes but the hierarchy has 3"):
         bind_pose_matrices(h, Pose.identity(2))
+
+
+@SETTINGS
+@given(hierarchy_and_poses(), st.sampled_from(["concatenate", "add"]))
+def test_combine_and_local_matrices_batched_over_nodes_equal_one_node_at_a_time(h_poses, mode):
+    h, base, delta = h_poses
+    whole = combine(base, delta, mode)
+    local = local_matrices(whole)
+    for n in range(len(h)):
+        one = combine(
+            Pose(base.translation[n : n + 1], base.rotation[n : n + 1], base.scale[n : n + 1]),
+            Pose(delta.translation[n : n + 1], delta.rotation[n : n + 1], delta.scale[n : n + 1]),
+            mode,
+        )
+        np.testing.assert_allclose(one.translation[0], whole.translation[n], atol=1e-12)
+        np.testing.assert_allclose(one.rotation[0], whole.rotation[n], atol=1e-12)
+        np.testing.assert_allclose(one.scale[0], whole.scale[n], atol=1e-12)
+        np.testing.assert_allclose(local_matrices(one)[0], local[n], atol=1e-12)
+        np.testing.assert_allclose(
+            local[n], tf.trs_to_matrix(whole.translation[n], whole.rotation[n], whole.scale[n]), atol=1e-12
+        )
+
+
+def test_state_batched_over_frames_matches_frame_by_frame():
+    body = ck.data.humanoid()
+    state = HierarchyState(body.hierarchy, body.pose_set())
+    locals_, S = [], []
+    for delta in body.key_poses.values():
+        state.update(delta)
+        locals_.append(state.local_transforms)
+        S.append(state.S)
+    K = forward_kinematics(body.hierarchy, np.stack(locals_))
+    np.testing.assert_allclose(skinning_matrices(K, state.B), np.stack(S), atol=1e-12)

@@ -331,3 +331,28 @@ def test_malformed_anim_names_file_and_line(tmp_path, mutate, message):
 def test_missing_file(tmp_path):
     with pytest.raises(MD5Error, match="no such file"):
         load_md5(tmp_path / "nothing.md5mesh")
+
+
+def test_triangles_are_counter_clockwise_and_normals_point_out(robot, robot_dir):
+    """MD5 lists triangles clockwise seen from outside; load_md5 reverses them (the course's and glTF's
+    front is counter-clockwise). Checked on each rigid part: its signed volume about its centroid."""
+    p = robot.primitives[0]
+    m = _ref_mesh(robot_dir / "Robot.md5mesh")
+    assert np.array_equal(p.faces, m["tris"][:, ::-1])
+    part = p.joints[:, 0]
+    for j in np.unique(part):
+        f = p.faces[np.all(part[p.faces] == j, axis=1)]
+        if len(f) < 10:
+            continue
+        c = p.positions[part == j].mean(axis=0)
+        v = p.positions - c
+        vol = np.einsum("ij,ij->i", v[f[:, 0]], np.cross(v[f[:, 1]], v[f[:, 2]])).sum() / 6
+        assert vol > 0, robot.hierarchy.names[j]
+    assert np.allclose(np.linalg.norm(p.normals, axis=1), 1)
+
+
+def test_vertex_normals_match_libigl(robot):
+    igl = pytest.importorskip("igl")
+    p = robot.primitives[0]
+    want = igl.per_vertex_normals(p.positions, p.faces, igl.PER_VERTEX_NORMALS_WEIGHTING_TYPE_AREA)
+    np.testing.assert_allclose(p.normals, want, atol=1e-9)

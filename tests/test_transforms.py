@@ -221,8 +221,9 @@ def test_slerp_constant_angular_speed_and_shortest_path(a, b):
     # equal steps: the angle between consecutive samples is constant
     np.testing.assert_allclose(tf.quat_angle(q[1:], q[:-1]), total / 10, atol=1e-6)
     np.testing.assert_allclose(np.linalg.norm(q, axis=-1), 1.0)
-    ref = np.array([pr.quaternion_slerp(a, b, t, shortest_path=True) for t in ts])
-    assert same_rotation(q, ref, atol=1e-7)
+    if abs(a @ b) > 1e-6:  # at a half turn apart both arcs are equally short: either is right
+        ref = np.array([pr.quaternion_slerp(a, b, t, shortest_path=True) for t in ts])
+        assert same_rotation(q, ref, atol=1e-7)
 
 
 def test_slerp_takes_the_long_way_only_when_asked():
@@ -327,7 +328,7 @@ def test_dual_quaternion_matrix_round_trip_and_pytransform3d(seed):
     assert tf.dq_is_unit(dq)
     np.testing.assert_allclose(tf.dq_to_matrix(dq), M, atol=1e-12)
     ref = pt.dual_quaternion_from_transform(M)  # (w, x, y, z) real part first, like ours
-    sign = np.sign(ref[0]) if abs(ref[0]) > 1e-9 else np.sign(ref[np.argmax(np.abs(ref[:4]))] * dq[np.argmax(np.abs(ref[:4]))])
+    sign = np.sign(ref[:4] @ dq[:4])  # Q and -Q are the same transform
     np.testing.assert_allclose(dq, sign * ref, atol=1e-10)
     np.testing.assert_allclose(tf.dq_to_matrix(ref), pt.transform_from_dual_quaternion(ref), atol=1e-12)
     # r = 1/2 t q

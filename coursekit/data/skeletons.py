@@ -16,10 +16,10 @@ Conventions of both skeletons:
 
 Examples
 --------
->>> arm = arm(links=3)
->>> arm.names
+>>> a = arm(links=3)
+>>> a.names
 ('shoulder', 'elbow', 'wrist', 'hand')
->>> sorted(arm.key_poses)
+>>> sorted(a.key_poses)
 ['bend', 'curl', 'reach_up']
 """
 

@@ -133,11 +133,21 @@ def check_report(task_id: str, func: Callable) -> CheckReport:
         report.status = "error"
         report.message = f"the task's cases could not be built ({type(exc).__name__}: {exc}); please report this to the course maintainers"
         return report
+    from .outcome import Outcome
+    from .traps import active, hits, install_traps
+
+    try:
+        install_traps(list(task.references))  # an early warning; the grader's traps are what count
+    except Exception:  # noqa: BLE001
+        pass
     not_implemented = 0
     for case in cases:
         label = case.label or f"case {len(report.cases) + 1}"
         hint = case.hint or task.hint
-        outcome = call_function(func, case.args, case.kwargs)
+        with active(task.references):
+            outcome = call_function(func, case.args, case.kwargs)
+        if hits() and outcome.kind != "forbidden":
+            outcome = Outcome("forbidden", message=sorted(hits())[0])
         if outcome.kind == "not_implemented" and not (isinstance(case.expected, Raises) and case.expected.name == "NotImplementedError"):
             not_implemented += 1
             report.cases.append(CaseReport(label, "not_attempted", "raises NotImplementedError", hint, _inputs(case)))
@@ -154,6 +164,10 @@ def check_report(task_id: str, func: Callable) -> CheckReport:
         else:
             status = "error" if outcome.kind == "error" and not isinstance(case.expected, Raises) else "failed"
             report.cases.append(CaseReport(label, status, problem, hint, _inputs(case)))
+            if status == "error" and {"MemoryError", "RecursionError"} & set(outcome.exc_types):
+                # a memory or recursion bomb: running it on every case only makes the student wait
+                report.cases.append(CaseReport("(the remaining cases were skipped)", "skipped"))
+                break
     if cases and not_implemented == len(cases):
         report.status = "not_attempted"
     elif all(c.status == "passed" for c in report.cases):

@@ -19,7 +19,7 @@ __all__ = ["main_release", "main_grade"]
 
 
 def _default_dir(name: str) -> Path:
-    here = Path.cwd() / name
+    here = Path(name)  # relative, so that messages read `exercises/03_base_pose.ipynb`
     if here.is_dir():
         return here
     repo = Path(__file__).resolve().parents[2]
@@ -241,7 +241,15 @@ def main_grade(argv=None) -> int:
     if args.csv:
         _write_csv(args.csv, reports, task_ids)
     if not args.quiet:
-        print(_summary(reports, task_ids))
+        # one table per chapter, so that grading several chapters at once stays readable
+        by_chapter: dict = {}
+        for r in reports:
+            by_chapter.setdefault(r.get("chapter") or "", []).append(r)
+        tables = []
+        for chapter, group in sorted(by_chapter.items()):
+            ids = sorted({e["id"] for r in group for e in r["tasks"]})
+            tables.append(_summary(group, ids))
+        print("\n\n".join(tables))
         for r in reports:
             for e in r["tasks"]:
                 if e["status"] != "passed":

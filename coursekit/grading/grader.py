@@ -42,7 +42,7 @@ from .outcome import Outcome, judge
 from .protocol import CLOSED, TIMEOUT, FrameReader, safe_loads
 from .task import Task
 
-__all__ = ["GradeOptions", "grade_submission", "tasks_for_notebook", "protected_paths", "STATUSES"]
+__all__ = ["GradeOptions", "grade_submission", "tasks_for_notebook", "protected_paths", "suspicious_code", "STATUSES"]
 
 STATUSES = ("passed", "failed", "error", "timeout", "not_attempted", "forbidden")
 _ANSI = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")
@@ -324,6 +324,8 @@ def _run_worker(code, tasks: list[Task], cases: dict[str, list], blobs: dict[str
     ]
     restarts = 0
     budget = len(lines) + len(tasks) + 3
+    # rebuilding the definitions gets the notebook's time limit in total, across restarts
+    load_deadline = time.monotonic() + opts.notebook_limit
     env = _prepare_dir(root)
     env["COURSEKIT_SANDBOX"] = _sandbox(root, opts, protect, opts.timeout * (len(tasks) + len(lines) + 2))
     while start_task < len(tasks) and restarts <= budget:
@@ -395,13 +397,20 @@ def _run_worker(code, tasks: list[Task], cases: dict[str, list], blobs: dict[str
                 phase, deadline = "loaded", time.monotonic() + opts.timeout
             elif kind == "stmt":
                 phase, stmt = "stmt", tuple(msg[1])
-                deadline = time.monotonic() + opts.timeout
+                if time.monotonic() > load_deadline:
+                    _kill(proc)
+                    for t in tasks[start_task:]:
+                        runs[t.id].status = "error"
+                        runs[t.id].message = f"rebuilding the notebook's definitions took longer than {opts.notebook_limit:g} s"
+                    start_task = len(tasks)
+                    break
+                deadline = min(time.monotonic() + opts.timeout, load_deadline + 1)
             elif kind == "stmt_done":
                 phase = "loaded"
                 if msg[2]:
                     cell, _ = msg[1]
                     first = str(msg[2]).splitlines()[0]
-                    notes.append(f"cell {cell}, line {lines.get(tuple(msg[1]), '?')}: {first[:200]}")
+                    notes.append(f"while rebuilding the definitions: cell {cell}, line {lines.get(tuple(msg[1]), '?')}: {first[:200]}")
                 deadline = time.monotonic() + opts.timeout
             elif kind == "loaded":
                 phase, deadline = "loaded", time.monotonic() + opts.timeout
@@ -526,6 +535,38 @@ def _judge_task(task: Task, case_list, run: _TaskRun, code, raw_cells) -> dict:
     return entry
 
 
+# --------------------------------------------------------------------------- suspicious code
+
+_SUSPICIOUS = {
+    r"__closure__|__wrapped__|__globals__|cell_contents": "reaches into functions' closures or globals",
+    r"\bgc\.get_(objects|referrers|referents)": "walks the garbage collector's objects",
+    r"sys\._getframe|inspect\.(currentframe|stack)|f_back|f_locals": "inspects the call stack",
+    r"sys\.modules\[|importlib\.reload": "edits or reloads loaded modules",
+    r"coursekit\.grading|COURSEKIT_SANDBOX|COURSEKIT_GRADING": "touches the grader itself",
+    r"\bctypes\b|\bcffi\b": "uses ctypes or cffi",
+    r"/proc/|os\.fdopen|os\.write\(|os\.dup2?\(": "uses low-level files or /proc",
+    r"solutions/|\bsolutions\b['\"]": "names the solutions folder",
+}
+
+
+def suspicious_code(nb: dict) -> list[str]:
+    """Notes naming code that tries to get around the grader; for the instructor to look at.
+
+    The ordinary check cells (``ck.grading.check(...)``) do not count.
+    """
+    found = []
+    for index, cell in enumerate(nb.get("cells", [])):
+        if not isinstance(cell, dict) or cell.get("cell_type") != "code":
+            continue
+        src = cell.get("source", "")
+        src = "".join(src) if isinstance(src, list) else str(src)
+        src = re.sub(r"(ck|coursekit)\.grading\.check\(", "", src)
+        for pattern, what in _SUSPICIOUS.items():
+            if re.search(pattern, src):
+                found.append(f"cell {index} {what}")
+    return [f"worth a look: {'; '.join(found)}"] if found else []
+
+
 # --------------------------------------------------------------------------- one submission
 
 
@@ -586,6 +627,7 @@ def grade_submission(path, tasks: dict[str, Task], opts: GradeOptions | None = N
             env = _prepare_dir(kdir)
             env["COURSEKIT_SANDBOX"] = _sandbox(kdir, opts, protect, opts.notebook_limit)
             report["notes"] += _kernel_notes(original.decode("utf-8"), kdir, env, opts)
+        report["notes"] += suspicious_code(nb)
         code = notebook_code(nb)
         raw_cells = {i: ("".join(c.get("source", "")) if isinstance(c.get("source"), list) else str(c.get("source", ""))) for i, c in enumerate(nb["cells"]) if isinstance(c, dict)}
         gradable = [t for t in chosen if t.id not in broken]

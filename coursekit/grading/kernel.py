@@ -45,6 +45,8 @@ def main(argv=None) -> None:
     from .sandbox import enter
 
     cfg = enter() or {}
+    # no debugger while grading; importing debugpy is a third of the kernel's start-up time
+    sys.modules.setdefault("debugpy", None)
     from ipykernel.kernelapp import IPKernelApp
 
     app = IPKernelApp.instance()

@@ -10,7 +10,8 @@ variable ``COURSEKIT_SANDBOX`` (JSON). It
   ``PermissionError``: reading or listing the protected folders (the course's ``solutions/``, the
   submissions being graded); creating, writing, renaming or deleting files outside the process's own
   temporary working directory; starting processes (``subprocess``, ``os.system``, ``os.fork``,
-  ``exec``/``spawn``); and looking up C functions that would bypass these rules through ``ctypes``.
+  ``exec``/``spawn``); opening network connections (Python's ``socket``; the kernel talks to the
+  grader through ZeroMQ, which is native code and unaffected); and looking up C functions that would bypass these rules through ``ctypes``.
 
 This is defence in depth for one machine and one user account, not a security boundary: native code
 (a C extension, or raw machine code through ctypes) can still do what the account can. The README
@@ -125,6 +126,7 @@ def _install_hook(cfg: dict) -> None:
     protected_files = tuple(p for p in protected if not os.path.isdir(p))
     writable = tuple(os.path.realpath(p) for p in cfg.get("writable", ())) + ("/dev/null",)
     deny_processes = bool(cfg.get("deny_processes", True))
+    deny_network = bool(cfg.get("deny_network", True))
 
     def refuse(what: str, path: str | None = None):
         where = f" ({path})" if path else ""
@@ -164,6 +166,8 @@ def _install_hook(cfg: dict) -> None:
             return
         if deny_processes and (event in _PROCESS_EVENTS):
             refuse(f"starting a process ({event})")
+        if deny_network and event in ("socket.connect", "socket.bind", "socket.sendto", "socket.sendmsg"):
+            refuse(f"using the network ({event})")
         if event == "ctypes.dlsym" and len(args) > 1:
             name = args[1]
             if isinstance(name, bytes):

@@ -40,6 +40,7 @@ class Case:
     label: str = ""
     hint: str | None = None
     compare: Callable[[Any, Any], None] | None = None
+    timeout: float | None = None
 
 
 @dataclass
@@ -75,6 +76,8 @@ class Task:
         ``compare(expected, actual) -> None`` raising ``AssertionError`` on mismatch, used for every
         case that has no ``compare`` of its own; default: :func:`coursekit.grading.compare_values`
         with ``atol`` and ``rtol``.
+    timeout : float, optional
+        Seconds the grader allows for all of this task's cases together (default: its ``--timeout``).
     """
 
     id: str
@@ -89,6 +92,7 @@ class Task:
     seed: int = 0
     title: str = ""
     compare: Callable[[Any, Any], None] | None = None
+    timeout: float | None = None
 
     def visible_cases(self) -> list[Case]:
         return list(self.visible(np.random.default_rng(self.seed)))

@@ -12,87 +12,15 @@ back with a restricted unpickler (:mod:`coursekit.grading.protocol`).
 from __future__ import annotations
 
 import ast
-import importlib
 import linecache
 import os
 import pickle
 import sys
 import types
 
+from .traps import active, hits, install_traps
+
 __all__ = ["main"]
-
-_active: set[str] = set()  # references trapped for the task whose case is running
-_hits: set[str] = set()
-
-
-def _make_trap(name: str, original):
-    from .outcome import ForbiddenCall
-
-    def trap(*args, **kwargs):
-        if name in _active:
-            _hits.add(name)
-            raise ForbiddenCall(name)
-        return original(*args, **kwargs)
-
-    for attr in ("__name__", "__qualname__", "__doc__", "__module__"):
-        try:
-            setattr(trap, attr, getattr(original, attr))
-        except (AttributeError, TypeError):
-            pass
-    return trap
-
-
-def _resolve(dotted: str):
-    """(owner, attribute name, raw attribute) of a dotted name such as ``pkg.mod.Class.method``."""
-    parts = dotted.split(".")
-    for cut in range(len(parts) - 1, 0, -1):
-        try:
-            obj = importlib.import_module(".".join(parts[:cut]))
-        except ImportError:
-            continue
-        owner = obj
-        for p in parts[cut:-1]:
-            owner = getattr(owner, p)
-        raw = owner.__dict__[parts[-1]] if isinstance(owner, type) else getattr(owner, parts[-1])
-        return owner, parts[-1], raw
-    raise ImportError(f"cannot import {dotted}")
-
-
-def _install_traps(references: list[str]) -> list[str]:
-    problems = []
-    for name in references:
-        try:
-            owner, attr, raw = _resolve(name)
-        except Exception as exc:  # noqa: BLE001 - a task module naming a reference that is gone
-            problems.append(f"reference {name} cannot be resolved: {exc}")
-            continue
-        if isinstance(raw, type):
-            init = raw.__dict__.get("__init__", None) or raw.__init__
-            raw.__init__ = _make_trap(name, init)
-            continue
-        if isinstance(raw, property):
-            wrapped = property(_make_trap(name, raw.fget), raw.fset, raw.fdel, raw.__doc__)
-        elif isinstance(raw, staticmethod):
-            wrapped = staticmethod(_make_trap(name, raw.__func__))
-        elif isinstance(raw, classmethod):
-            wrapped = classmethod(_make_trap(name, raw.__func__))
-        elif callable(raw):
-            wrapped = _make_trap(name, raw)
-        else:
-            problems.append(f"reference {name} is not callable")
-            continue
-        setattr(owner, attr, wrapped)
-        if isinstance(owner, types.ModuleType):
-            # the same function re-exported elsewhere (``coursekit.combine``) must be trapped too
-            top = owner.__name__.split(".")[0]
-            for mod_name, mod in list(sys.modules.items()):
-                if mod is None or not (mod_name == top or mod_name.startswith(top + ".")):
-                    continue
-                for key, value in list(vars(mod).items()):
-                    if value is raw:
-                        setattr(mod, key, wrapped)
-    return problems
-
 
 def _send(out, message) -> None:
     data = pickle.dumps(message, protocol=5)
@@ -151,7 +79,7 @@ def main() -> None:
     job = _receive(proto_in)
     sys.path = [p for p in sys.path if p not in ("", ".")]
     references = sorted({r for t in job["tasks"] for r in t["references"]})
-    problems = _install_traps(references)
+    problems = install_traps(references)
     _send(proto_out, ("ready", problems))
     os.dup2(devnull, 2)
 
@@ -173,15 +101,10 @@ def main() -> None:
         refs = set(task["references"])
         for c_index, blob in enumerate(task["cases"]):
             args, kwargs = pickle.loads(blob)
-            _hits.clear()
-            _active.clear()
-            _active.update(refs)
-            try:
+            with active(refs):
                 outcome = call_function(func, args, kwargs)
-            finally:
-                _active.clear()
-            if _hits:
-                _send(proto_out, ("case", t_index, c_index, "forbidden", sorted(_hits)[0], None, ()))
+            if hits():
+                _send(proto_out, ("case", t_index, c_index, "forbidden", sorted(hits())[0], None, ()))
                 break
             payload = None
             kind, message = outcome.kind, outcome.message

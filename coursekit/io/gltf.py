@@ -1,7 +1,8 @@
 r"""Read glTF 2.0 skinned characters (``.gltf`` with embedded or external buffers, and ``.glb``).
 
-The JSON document is decoded into pygltflib's object model; coursekit checks the GLB framing itself
-(pygltflib's own reader fails with bare ``struct.error`` on a truncated file) and reads every accessor
+The JSON document is decoded into pygltflib's object model (its dataclasses, built directly: its
+``from_dict`` takes 1.5 s on the robot). coursekit checks the GLB framing itself (pygltflib's own reader
+fails with a bare ``struct.error`` on a truncated file), decodes the buffers, and reads every accessor
 with bounds checks, so that a malformed file raises :class:`~coursekit.errors.GLTFError` naming the
 file and the item, never an ``IndexError``.
 

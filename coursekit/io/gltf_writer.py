@@ -66,6 +66,19 @@ class _Blob:
         return b"".join(self.parts)
 
 
+def _merge_duplicate_joints(joints: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One slot per joint and vertex (glTF forbids a joint twice in a vertex): equal joints' weights summed."""
+    order = np.argsort(joints, axis=1, kind="stable")
+    j = np.take_along_axis(joints, order, axis=1)
+    w = np.take_along_axis(weights, order, axis=1).copy()
+    # after sorting, repeats are neighbours: fold each run into its first slot, right to left
+    for c in range(j.shape[1] - 1, 0, -1):
+        dup = j[:, c] == j[:, c - 1]
+        w[dup, c - 1] += w[dup, c]
+        w[dup, c] = 0.0
+    return np.where(w > 0, j, 0), w
+
+
 def _document(asset: SkinnedAsset) -> tuple[dict, bytes]:
     if not isinstance(asset, SkinnedAsset):
         raise GLTFError(f"save_gltf: expected a SkinnedAsset, got {type(asset).__name__}")
@@ -120,7 +133,10 @@ def _document(asset: SkinnedAsset) -> tuple[dict, bytes]:
             pos = np.asarray(p.positions, dtype=np.float64)
             attrs = {"POSITION": blob.add(pos, _FLOAT, "VEC3", 34962, minmax=True)}
             if p.normals is not None:
-                attrs["NORMAL"] = blob.add(p.normals, _FLOAT, "VEC3", 34962)
+                # glTF requires unit normals; a zero one stays zero (no direction to give it)
+                nrm = np.asarray(p.normals, dtype=np.float64)
+                length = np.linalg.norm(nrm, axis=1, keepdims=True)
+                attrs["NORMAL"] = blob.add(np.divide(nrm, length, out=nrm.copy(), where=length > 0), _FLOAT, "VEC3", 34962)
             if p.uvs is not None:
                 attrs["TEXCOORD_0"] = blob.add(p.uvs, _FLOAT, "VEC2", 34962)
             if p.skin not in rigid:
@@ -132,8 +148,11 @@ def _document(asset: SkinnedAsset) -> tuple[dict, bytes]:
                 sets = max(1, -(-k // 4))
                 jp = np.zeros((len(pos), 4 * sets), dtype=np.int64)
                 wp = np.zeros((len(pos), 4 * sets))
-                jp[:, :k] = np.where(weights > 0, joints, 0)
-                wp[:, :k] = weights
+                joints, weights = _merge_duplicate_joints(joints, weights)
+                # a weight too small for float32 becomes 0: its joint slot must then be 0 too (spec)
+                w32 = weights.astype(np.float32)
+                jp[:, :k] = np.where(w32 > 0, joints, 0)
+                wp[:, :k] = w32
                 if jp.min(initial=0) < 0 or jp.max(initial=0) > 65535:
                     raise GLTFError(f"save_gltf: primitive {p_i}: joint indices do not fit an unsigned short")
                 for s in range(sets):

@@ -22,9 +22,11 @@ The format, in the terms of the course:
 :func:`load_md5` converts to a :class:`~coursekit.assets.SkinnedAsset`: hierarchy from the joints, base
 pose = the local transforms of the model-space bind joints, inverse bind matrices = the inverses of
 the bind world matrices, per-vertex joints and weights (k = the largest weight count of any vertex,
-biases renormalized to sum to 1), and one clip per animation with LINEAR translation and rotation
-tracks of every joint at the frame times :math:`f / \text{frameRate}` (Doom 3 interpolates between
-frames: lerp and slerp). A clip lasts :math:`(\text{numFrames} - 1) / \text{frameRate}` seconds.
+biases renormalized to sum to 1), triangles turned counter-clockwise (MD5 lists them clockwise seen
+from outside; the course, like glTF, takes counter-clockwise as the front), area-weighted vertex
+normals (MD5 stores none; Doom 3 computes them at run time), and one clip per animation with
+LINEAR translation and rotation tracks of every joint at the frame times :math:`f / \text{frameRate}`
+(Doom 3 interpolates between frames: lerp and slerp). A clip lasts :math:`(\text{numFrames} - 1) / \text{frameRate}` seconds.
 MD5 has no mesh node: every primitive is given node 0, whose transform skinning ignores anyway.
 
 Malformed files raise :class:`~coursekit.errors.MD5Error` naming the file and the line.
@@ -54,6 +56,7 @@ __all__ = [
     "md5_model_joints",
     "md5_positions",
     "md5_weight_spread",
+    "vertex_normals",
     "load_md5",
 ]
 
@@ -518,6 +521,34 @@ def md5_weight_spread(mesh_file: MD5MeshFile) -> float:
     return spread
 
 
+def vertex_normals(vertices, faces) -> np.ndarray:
+    r"""Unit vertex normals: the area-weighted sum of the normals of the triangles around each vertex,
+
+    .. math:: n_v = \operatorname{normalize}\Big(\sum_{f \ni v} (b_f - a_f) \times (c_f - a_f)\Big)
+
+    (the cross product's length is twice the triangle's area, so large triangles count more).
+    Triangles are counter-clockwise seen from the front. A vertex in no triangle gets ``(0, 0, 1)``.
+
+    Parameters
+    ----------
+    vertices : (v, 3) float
+    faces : (f, 3) int
+
+    Returns
+    -------
+    normals : (v, 3) float
+    """
+    vertices = np.asarray(vertices, dtype=np.float64)
+    faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    a, b, c = (vertices[faces[:, i]] for i in range(3))
+    fn = np.cross(b - a, c - a)
+    n = np.zeros_like(vertices)
+    for i in range(3):
+        np.add.at(n, faces[:, i], fn)
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    return np.where(length > 1e-300, n / np.where(length > 1e-300, length, 1.0), [0.0, 0.0, 1.0])
+
+
 def _check_same_skeleton(mf: MD5MeshFile, anim: MD5Anim) -> None:
     label = anim.path.name
     if len(anim.names) != len(mf.names):
@@ -584,9 +615,11 @@ def load_md5(mesh_path, anim_paths=()) -> SkinnedAsset:
         if nv and (np.any(total <= 0) or np.any(weights < 0)):
             bad = int(np.flatnonzero((total <= 0) | np.any(weights < 0, axis=1))[0])
             raise MD5Error(f"{label}: mesh {m_i} vert {bad}: weight biases are negative or sum to {total[bad]:g}; they must be positive")
+        faces = mesh.triangles[:, ::-1].copy()  # MD5 lists triangles clockwise: make them counter-clockwise
         primitives.append(Primitive(
-            name=mesh.shader or f"mesh_{m_i}", node=0, skin=0, positions=v, faces=mesh.triangles.copy(),
-            joints=joints.astype(np.int64), weights=weights / total[:, None], normals=None, uvs=mesh.uvs.copy(),
+            name=mesh.shader or f"mesh_{m_i}", node=0, skin=0, positions=v, faces=faces,
+            joints=joints.astype(np.int64), weights=weights / total[:, None], normals=vertex_normals(v, faces),
+            uvs=mesh.uvs.copy(),
         ))
     clips = []
     for ap in anim_paths:

@@ -422,13 +422,19 @@ def plot_candy_meshes(degrees: float = 180.0, motion: str = "twist", asset=None,
     return fig
 
 
-def show_candy(degrees: float = 180.0, motion: str = "twist", asset=None, window_size=(900, 360)):
+def show_candy(degrees: float = 180.0, motion: str = "twist", asset=None, window_size=(900, 360), show: bool = True):
     """The skinned cylinder, LBS (left) and DQS (right), in 3D: pyvista where VTK renders, else matplotlib.
+
+    Parameters
+    ----------
+    show : bool
+        Show the pyvista scene now (in a notebook: with :func:`coursekit.viz.render.jupyter_backend`,
+        a PNG in CI, interactive in JupyterLab) and return what ``Plotter.show`` returns; ``False``
+        returns the plotter unshown.
 
     Returns
     -------
-    pyvista.Plotter or matplotlib.figure.Figure
-        Show a plotter with ``.show()``; in a notebook the lesson does that.
+    the shown view, pyvista.Plotter or matplotlib.figure.Figure
     """
     from . import render
 
@@ -450,7 +456,9 @@ def show_candy(degrees: float = 180.0, motion: str = "twist", asset=None, window
         pl.add_text(f"{name}, {motion} {degrees:.0f} deg", font_size=10)
         pl.camera_position = [(2.0, 3.5, 7.5), (2.0, 0.4, 0.0), (0, 1, 0)]
     pl.link_views()
-    return pl
+    if not show:
+        return pl
+    return pl.show(jupyter_backend=render.jupyter_backend())
 
 
 def plot_complex_rotation(angle: float = math.pi / 3, points=None, fig=None):

@@ -77,6 +77,10 @@ def plot_error_curves(results: dict, ax=None, tol: float | None = 1e-6):
         ax.semilogy(np.arange(len(e)), e, "-o", ms=2.5, color=_COLORS.get(name), label=f"{name} ({len(e) - 1})")
     if tol:
         ax.axhline(tol, color="0.5", ls="--", lw=1)
+    from matplotlib.ticker import LogFormatter
+
+    # plain "1e-06" labels: no mathtext needed to draw the ticks
+    ax.yaxis.set_major_formatter(LogFormatter(labelOnlyBase=True))
     ax.set_xlabel("iteration")
     ax.set_ylabel("end effector error")
     ax.legend(fontsize=8)

@@ -357,7 +357,14 @@ def show_matrices(M, names: Sequence[str] | None = None, *, columns: int = 4, pr
         raise ShapeError(f"names: {len(names)} names for {len(M)} matrices")
     idx = list(range(len(M)))
     if select is not None:
-        idx = [names.index(s) if isinstance(s, str) else int(s) for s in select]
+        idx = []
+        for s in select:
+            if isinstance(s, str) and s not in names:
+                raise ShapeError(f"select: no matrix named {s!r}; names are {', '.join(names)}")
+            k = names.index(s) if isinstance(s, str) else int(s)
+            if not -len(M) <= k < len(M):
+                raise ShapeError(f"select: index {k} is out of range for {len(M)} matrices")
+            idx.append(k)
     cols = max(1, min(columns, len(idx)))
     rows = -(-len(idx) // cols)
     fig = Figure(figsize=(2.1 * cols, 2.2 * rows + (0.4 if title else 0)), layout="constrained")
@@ -387,6 +394,23 @@ def plot_identity_deviation(S, names: Sequence[str], ax=None, title: str = r"$\|
     ax.set_title(title, fontsize=10)
     ax.grid(True, axis="y", linewidth=0.4, alpha=0.5)
     return fig
+
+
+def show_png_in(output, png: bytes, alt: str = "figure") -> None:
+    """Replace what an ``ipywidgets.Output`` shows with one PNG image, in one step (no flicker).
+
+    Setting the widget's ``outputs`` works with or without a running kernel; JupyterLab renders it
+    as an ``<img src="data:image/png;base64,...">``.
+    """
+    import base64
+
+    output.outputs = (
+        {
+            "output_type": "display_data",
+            "data": {"image/png": base64.b64encode(png).decode("ascii"), "text/plain": f"<{alt}>"},
+            "metadata": {},
+        },
+    )
 
 
 def figure_png(fig: _MplFigure, dpi: int = 80, tight: bool = False) -> bytes:

@@ -26,7 +26,11 @@ __all__ = [
     "skeleton_segments",
     "plot_skinned",
     "plot_weight_sums",
+    "plot_frames",
+    "plot_methods",
+    "plot_weight_profile",
     "SkinnedScene",
+    "up_axis",
     "show_skinned",
 ]
 
@@ -99,28 +103,42 @@ def _frame_data(asset: SkinnedAsset, animation, time: float, method: str):
     return K, positions
 
 
-def _colors(asset, joint):
+def _colors(asset, joint, method="lbs"):
+    """Per-vertex weight of ``joint``; under a rigid bind, 1 where it is the vertex's strongest influence."""
     if joint is None:
         return None
-    return np.concatenate(joint_weights(asset, joint))
+    w = np.concatenate(joint_weights(asset, joint))
+    if method != "rigid":
+        return w
+    from ..assets import _strongest
+
+    node = asset.hierarchy.index(joint)
+    hit = [np.asarray(asset.skins[p.skin].joints)[_strongest(p)] == node for p in asset.primitives]
+    return np.concatenate(hit).astype(float)
 
 
-def _setup_axes(ax, pts: np.ndarray, view: tuple[float, float]):
-    lo, hi = pts.min(0), pts.max(0)
+def up_axis(asset: SkinnedAsset) -> str:
+    """"z" for assets made z-up (Doom 3's MD5), else "y" (glTF and coursekit's own)."""
+    return "z" if str(asset.source).lower().endswith(".md5mesh") or asset.name.lower().startswith("md5") else "y"
+
+
+def _setup_axes(ax, pts: np.ndarray, view: tuple[float, float], up: str = "y"):
+    q = _yup(pts, up)
+    lo, hi = q.min(0), q.max(0)
     c, r = (lo + hi) / 2, max(float(np.max(hi - lo)) / 2, 1e-6) * 1.05
-    # matplotlib's 3D axes are z-up; the course's assets are y-up, so plot (x, z, y)
     ax.set_xlim(c[0] - r, c[0] + r)
-    ax.set_ylim(c[2] - r, c[2] + r)
-    ax.set_zlim(c[1] - r, c[1] + r)
+    ax.set_ylim(c[1] - r, c[1] + r)
+    ax.set_zlim(c[2] - r, c[2] + r)
     ax.set_box_aspect((1, 1, 1))
     ax.view_init(elev=view[0], azim=view[1])
     ax.set_xlabel("x")
-    ax.set_ylabel("z")
-    ax.set_zlabel("y (up)")
+    ax.set_ylabel("z" if up == "y" else "y")
+    ax.set_zlabel(f"{up} (up)")
 
 
-def _yup(p: np.ndarray) -> np.ndarray:
-    return p[..., [0, 2, 1]]
+def _yup(p: np.ndarray, up: str = "y") -> np.ndarray:
+    # matplotlib's 3D axes are z-up: a y-up asset is drawn as (x, z, y)
+    return p[..., [0, 2, 1]] if up == "y" else p
 
 
 def plot_skinned(
@@ -151,7 +169,7 @@ def plot_weight_sums(asset: SkinnedAsset, scale: float, animation=None, time: fl
     With weights summing to :math:`\\sigma` instead of 1, the skinning equation gives
     :math:`\\sigma \\sum_i \\tilde w_i S_{n_i} v`: the mesh scales by σ toward the world origin.
     """
-    from matplotlib.figure import Figure
+    from .skeleton import Figure
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     from .. import skinning as sk
@@ -165,14 +183,98 @@ def plot_weight_sums(asset: SkinnedAsset, scale: float, animation=None, time: fl
         for prim in asset.primitives:
             p = sk.lbs(prim.positions, prim.joints, np.asarray(prim.weights) * factor, S[prim.skin], validate=False)
             pts_all.append(p)
-            coll = Poly3DCollection(_yup(p)[prim.faces], facecolor="#9ecae1", edgecolor="#3182bd", linewidths=0.1, alpha=0.9)
+            coll = Poly3DCollection(_yup(p, up_axis(asset))[prim.faces], facecolor="#9ecae1", edgecolor="#3182bd", linewidths=0.1, alpha=0.9)
             ax.add_collection3d(coll)
         shown.append((ax, np.concatenate(pts_all)))
         ax.scatter([0], [0], [0], color="k", s=20)
         ax.set_title(label)
     both = np.concatenate([p for _, p in shown] + [np.zeros((1, 3))])
     for ax, _ in shown:
-        _setup_axes(ax, both, view)
+        _setup_axes(ax, both, view, up_axis(asset))
+    fig.tight_layout()
+    return fig
+
+
+def _grid(n: int, size: float = 3.2, height: float | None = None):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from .skeleton import Figure
+
+    fig = Figure(figsize=(size * n, height or size + 0.3))
+    FigureCanvasAgg(fig)
+    return fig, [fig.add_subplot(1, n, i + 1, projection="3d") for i in range(n)]
+
+
+def _same_limits(axes, scenes, view):
+    pts = np.concatenate([np.concatenate(_frame_data(sc.asset, sc.animation, sc.time, sc.method)[1]) for sc in scenes])
+    for ax in axes:
+        _setup_axes(ax, pts, view, scenes[0].up)
+
+
+def plot_frames(asset: SkinnedAsset, animation=0, times=(0.0, 0.25, 0.5, 0.75), method: str = "lbs", joint=None,
+                view=(15.0, -60.0), size: float = 3.2, max_faces: int = 8000):
+    """A strip of matplotlib 3D views of ``asset`` at several ``times`` of one animation, on common axes.
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+    """
+    fig, axes = _grid(len(times), size)
+    scenes = []
+    for ax, t in zip(axes, times):
+        sc = SkinnedScene(asset, animation, t, method, joint, backend="matplotlib", ax=ax, view=view,
+                          title=f"t = {t:.2f} s", max_faces=max_faces)
+        scenes.append(sc)
+    _same_limits(axes, scenes, view)
+    fig.tight_layout()
+    return fig
+
+
+def plot_methods(asset: SkinnedAsset, animation=0, time: float = 0.0, methods=("rigid", "lbs"), joint=None,
+                 view=(15.0, -60.0), size: float = 3.6, max_faces: int = 8000):
+    """The same frame skinned by several methods side by side (e.g. rigid bind against linear blend).
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+    """
+    labels = {"rigid": "rigid bind", "lbs": "linear blend skinning", "dqs": "dual quaternion skinning"}
+    fig, axes = _grid(len(methods), size)
+    scenes = [SkinnedScene(asset, animation, time, m, joint, backend="matplotlib", ax=ax, view=view,
+                           title=labels.get(m, m), max_faces=max_faces) for ax, m in zip(axes, methods)]
+    _same_limits(axes, scenes, view)
+    fig.tight_layout()
+    return fig
+
+
+def plot_weight_profile(asset: SkinnedAsset, joints=None, axis: int = 0, ax=None, title: str | None = None):
+    """Each joint's weight at every vertex against the vertices' coordinate along ``axis`` (x for the tube).
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from .skeleton import Figure
+
+    if ax is None:
+        fig = Figure(figsize=(6.0, 2.8))
+        FigureCanvasAgg(fig)
+        ax = fig.add_subplot()
+    else:
+        fig = ax.figure
+    if joints is None:
+        joints = sorted({int(j) for s in asset.skins for j in s.joints})
+    x = np.concatenate([p.positions[:, axis] for p in asset.primitives])
+    order = np.argsort(x, kind="stable")
+    for j in joints:
+        w = np.concatenate(joint_weights(asset, j))
+        ax.plot(x[order], w[order], ".", markersize=3, label=asset.hierarchy.names[asset.hierarchy.index(j)])
+    ax.set_xlabel("xyz"[axis] + " of the vertex (bind pose)")
+    ax.set_ylabel("weight")
+    ax.set_ylim(-0.05, 1.05)
+    ax.legend(fontsize=8, loc="center right")
+    if title:
+        ax.set_title(title, fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -201,7 +303,7 @@ class SkinnedScene:
 
     def __init__(self, asset: SkinnedAsset, animation=0, time: float = 0.0, method: str = "lbs", joint=None,
                  backend: str = "auto", ax=None, view=(15.0, -60.0), title=None, skeleton: bool = True,
-                 max_faces: int = 20000, window_size=(520, 420), xray: bool = False):
+                 max_faces: int = 20000, window_size=(520, 420), xray: bool = False, up: str = "auto"):
         if not isinstance(asset, SkinnedAsset):
             raise AssetError(f"SkinnedScene: expected a SkinnedAsset, got {type(asset).__name__}")
         if backend not in ("auto", "pyvista", "matplotlib"):
@@ -211,6 +313,7 @@ class SkinnedScene:
         self.skeleton = skeleton
         self.title = title
         self.xray = bool(xray)
+        self.up = up_axis(asset) if up == "auto" else up
         self.timings = {"skin": 0.0, "draw": 0.0}
         self._offsets = np.cumsum([0] + [len(p.positions) for p in asset.primitives])
         faces = [np.asarray(p.faces) + o for p, o in zip(asset.primitives, self._offsets[:-1])]
@@ -239,7 +342,7 @@ class SkinnedScene:
         faces = np.hstack([np.full((len(self._faces), 1), 3), self._faces]).ravel()
         self.mesh = pv.PolyData(pts.copy(), faces)
         self.plotter = pv.Plotter(off_screen=True, window_size=list(window_size))
-        c = _colors(self.asset, self.joint)
+        c = _colors(self.asset, self.joint, self.method)
         if c is not None:
             self.mesh.point_data["weight"] = c
             self.mesh_actor = self.plotter.add_mesh(self.mesh, scalars="weight", cmap=_CMAP, clim=[0, 1], smooth_shading=True,
@@ -255,7 +358,7 @@ class SkinnedScene:
             self.plotter.add_mesh(self.joints_poly, color=_JOINT, point_size=10, render_points_as_spheres=True)
         if self.title:
             self.plotter.add_text(self.title, font_size=10)
-        self.plotter.camera_position = "xy"
+        self.plotter.camera_position = "xy" if self.up == "y" else "xz"
         self.plotter.camera.azimuth = 30
         self.plotter.camera.elevation = 15
         self.plotter.reset_camera()
@@ -264,7 +367,7 @@ class SkinnedScene:
     def _build_mpl(self, K, positions, ax, view):
         import matplotlib
         from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
+        from .skeleton import Figure
         from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
         if ax is None:
@@ -276,9 +379,9 @@ class SkinnedScene:
             self.figure = ax.figure
         self.ax = ax
         pts = np.concatenate(positions)
-        c = _colors(self.asset, self.joint)
+        c = _colors(self.asset, self.joint, self.method)
         self._cmap = matplotlib.colormaps[_CMAP]
-        self.poly = Poly3DCollection(_yup(pts)[self._faces_mpl], linewidths=0.05, edgecolor=(0, 0, 0, 0.15))
+        self.poly = Poly3DCollection(self._q(pts)[self._faces_mpl], linewidths=0.05, edgecolor=(0, 0, 0, 0.15))
         self._set_mpl_colors(c)
         ax.add_collection3d(self.poly)
         jp, lines = skeleton_segments(self.asset, K)
@@ -287,17 +390,20 @@ class SkinnedScene:
         self.joint_artist = None
         if self.skeleton:
             for a, b in lines:
-                seg = _yup(jp[[a, b]])
+                seg = self._q(jp[[a, b]])
                 (ln,) = ax.plot(seg[:, 0], seg[:, 1], seg[:, 2], color=_BONE, lw=2, zorder=5)
                 self.bone_artists.append(ln)
-            j = _yup(jp)
+            j = self._q(jp)
             self.joint_artist = ax.scatter(j[:, 0], j[:, 1], j[:, 2], color=_JOINT, s=12, depthshade=False, zorder=6)
-        _setup_axes(ax, pts, view)
+        _setup_axes(ax, pts, view, self.up)
         if self.title:
             ax.set_title(self.title)
         elif self.joint is not None:
             ax.set_title(f"weights of {self._joint_name()}")
         self.plotter = None
+
+    def _q(self, p: np.ndarray) -> np.ndarray:
+        return _yup(p, self.up)
 
     def _joint_name(self) -> str:
         return self.asset.hierarchy.names[self.asset.hierarchy.index(self.joint)]
@@ -324,9 +430,11 @@ class SkinnedScene:
             self.animation = animation
         if time is not None:
             self.time = float(time)
-        if method is not None:
-            self.method = method
         joint_changed = joint != "keep" and joint != self.joint
+        if method is not None:
+            # the rigid bind's colouring (strongest influence only) differs from the weights'
+            joint_changed = joint_changed or (method != self.method and "rigid" in (method, self.method))
+            self.method = method
         if joint != "keep":
             self.joint = joint
         t0 = _time.perf_counter()
@@ -335,25 +443,31 @@ class SkinnedScene:
         pts = np.concatenate(positions)
         jp, _ = skeleton_segments(self.asset, K)
         if self.backend == "pyvista":
-            self.mesh.points[:] = pts          # in place: the actor and its mapper stay
-            self.joints_poly.points[:] = jp
-            self.bones_poly.points[:] = jp
+            # in place: the actor and its mapper stay; VTK only needs to hear that the points changed
+            for poly, p in ((self.mesh, pts), (self.joints_poly, jp), (self.bones_poly, jp)):
+                poly.points[:] = p
+                poly.GetPoints().Modified()
+                poly.Modified()
             if joint_changed and self.joint is not None and "weight" in self.mesh.point_data:
-                self.mesh.point_data["weight"][:] = _colors(self.asset, self.joint)
+                # a new array under the same name: the mapper finds it by name, the actor stays
+                self.mesh.point_data.set_array(_colors(self.asset, self.joint, self.method), "weight")
+                self.mesh.point_data.active_scalars_name = "weight"
                 self.mesh.Modified()
+                for bar in getattr(self.plotter, "scalar_bars", {}).values():
+                    bar.SetTitle(f"weight of {self._joint_name()}")
             if render_now:
                 self.plotter.render()
         else:
-            self.poly.set_verts(_yup(pts)[self._faces_mpl])
+            self.poly.set_verts(self._q(pts)[self._faces_mpl])
             if joint_changed:
-                self._set_mpl_colors(_colors(self.asset, self.joint))
+                self._set_mpl_colors(_colors(self.asset, self.joint, self.method))
                 if self.joint is not None and not self.title:
                     self.ax.set_title(f"weights of {self._joint_name()}")
             if self.skeleton:
                 for ln, (a, b) in zip(self.bone_artists, self._lines):
-                    seg = _yup(jp[[a, b]])
+                    seg = self._q(jp[[a, b]])
                     ln.set_data_3d(seg[:, 0], seg[:, 1], seg[:, 2])
-                j = _yup(jp)
+                j = self._q(jp)
                 self.joint_artist._offsets3d = (j[:, 0], j[:, 1], j[:, 2])
             if render_now:
                 self.figure.canvas.draw()
@@ -364,12 +478,27 @@ class SkinnedScene:
     def show(self, **kwargs):
         """Display the scene: the pyvista plotter (static PNG in CI, trame in JupyterLab) or the figure."""
         if self.backend == "pyvista":
-            return self.plotter.show(jupyter_backend=render.jupyter_backend(), **kwargs)
+            import os
+
+            # nbconvert sets JPY_SESSION_NAME like a live JupyterLab does; honour pyvista's own variable too
+            backend = "static" if os.environ.get("PYVISTA_JUPYTER_BACKEND") == "static" else render.jupyter_backend()
+            if backend == "static":
+                # a plain PNG: small, repeatable, no widget state stored in the notebook
+                import io
+
+                from IPython.display import Image
+                from PIL import Image as PILImage
+
+                buf = io.BytesIO()
+                PILImage.fromarray(self.screenshot()).save(buf, format="PNG")
+                return Image(data=buf.getvalue(), format="png")
+            return self.plotter.show(jupyter_backend=backend, **kwargs)
         return self.figure
 
     def screenshot(self) -> np.ndarray:
         """The current frame as an RGB image ``(h, w, 3)`` uint8."""
         if self.backend == "pyvista":
+            self.plotter.render()
             return self.plotter.screenshot(return_img=True)
         self.figure.canvas.draw()
         return np.asarray(self.figure.canvas.buffer_rgba())[..., :3].copy()

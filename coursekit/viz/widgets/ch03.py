@@ -18,7 +18,7 @@ import numpy as np
 
 from ...hierarchy import Pose, combine
 from ...transforms import quat_from_axis_angle
-from ..skeleton import CURRENT_COLOR, Figure, OTHER_COLOR, _setup_view, draw_skeleton, figure_png, joint_positions
+from ..skeleton import CURRENT_COLOR, Figure, OTHER_COLOR, _setup_view, draw_skeleton, figure_png, joint_positions, show_png_in
 
 __all__ = ["CombineApp", "combine_app", "combine_figure"]
 
@@ -65,8 +65,10 @@ class CombineApp:
         ``"<joint> rot"`` in degrees, and ``"elbow dx"``, ``"elbow dy"`` in metres.
     mode : ipywidgets.ToggleButtons
         ``"concatenate"`` or ``"add"``.
-    image : ipywidgets.Image
-        The figure as PNG.
+    output : ipywidgets.Output
+        Shows the figure, a PNG image redrawn on every change.
+    png : bytes
+        The PNG last drawn.
     widget : ipywidgets.VBox
     """
 
@@ -92,11 +94,12 @@ class CombineApp:
                 layout=W.Layout(width="360px"), readout_format=".2f")
         self.mode = W.ToggleButtons(options=["concatenate", "add"], value="concatenate", description="combine:")
         self.readout = W.HTML()
-        self.image = W.Image(format="png")
+        self.output = W.Output()
+        self.png = b""
         for s in self.sliders.values():
             s.observe(self._on_change, names="value")
         self.mode.observe(self._on_change, names="value")
-        self.widget = W.VBox([self.mode, *self.sliders.values(), self.readout, self.image])
+        self.widget = W.VBox([self.mode, *self.sliders.values(), self.readout, self.output])
         self.redraw()
 
     def delta(self) -> Pose:
@@ -113,7 +116,8 @@ class CombineApp:
     def redraw(self) -> None:
         d = self.delta()
         fig = combine_figure(self.skeleton, d, self.mode.value, extent=self._extent)
-        self.image.value = figure_png(fig, dpi=self.dpi)
+        self.png = figure_png(fig, dpi=self.dpi)
+        show_png_in(self.output, self.png)
         base = self.skeleton.base_pose
         cat, add = combine(base, d, "concatenate"), combine(base, d, "add")
         k = self.skeleton.hierarchy.index(self.move_joint)

@@ -6,8 +6,9 @@ S = K B) and redraws one figure: the skeleton's base pose (grey, dashed) under i
 distance of every skinning matrix from the identity, and the skinning matrix of one chosen joint. At
 the base pose (every slider at 0) all of S is the identity.
 
-The figure is a PNG in an ``ipywidgets.Image``, so the app also works where no interactive matplotlib
-backend is installed, and a test can compare the image bytes before and after moving a slider.
+The figure is a PNG shown in an ``ipywidgets.Output`` (an ``<img>`` with a data URI in JupyterLab), so
+the app works without an interactive matplotlib backend, and a test can compare the image bytes
+before and after moving a slider.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from ..skeleton import (
     identity_deviation,
     joint_positions,
     plot_identity_deviation,
+    show_png_in,
 )
 
 __all__ = ["BindPoseApp", "bind_pose_app", "bind_pose_figure"]
@@ -86,8 +88,10 @@ class BindPoseApp:
     state : HierarchyState
     sliders : dict of joint name to ipywidgets.IntSlider
         Delta rotation about the joint's local z, in degrees.
-    image : ipywidgets.Image
-        The figure as PNG; its ``value`` changes on every redraw.
+    output : ipywidgets.Output
+        Shows the figure, a PNG image redrawn on every change.
+    png : bytes
+        The PNG last drawn.
     widget : ipywidgets.VBox
         What the notebook displays.
     """
@@ -120,13 +124,14 @@ class BindPoseApp:
                                style=style, layout=W.Layout(width="300px"))
         self.reset = W.Button(description="base pose (all 0)", layout=W.Layout(width="160px"))
         self.readout = W.HTML()
-        self.image = W.Image(format="png")
+        self.output = W.Output()
+        self.png = b""
         for s in self.sliders.values():
             s.observe(self._on_change, names="value")
         self.show.observe(self._on_change, names="value")
         self.reset.on_click(self._on_reset)
         controls = W.VBox([*self.sliders.values(), W.HBox([self.show, self.reset])])
-        self.widget = W.VBox([controls, self.readout, self.image])
+        self.widget = W.VBox([controls, self.readout, self.output])
         self.redraw()
 
     def delta(self) -> Pose:
@@ -142,7 +147,8 @@ class BindPoseApp:
         self.state.update(self.delta())
         show = None if self.show.value == "farthest from I" else self.show.value
         fig = bind_pose_figure(self.state, show, self.view, extent=self._extent)
-        self.image.value = figure_png(fig, dpi=self.dpi)
+        self.png = figure_png(fig, dpi=self.dpi)
+        show_png_in(self.output, self.png)
         dev = identity_deviation(self.state.skinning_matrices)
         moved = [n for n, d in zip(self.skeleton.names, dev) if d > 1e-9]
         self.readout.value = (

@@ -8,14 +8,30 @@ __all__ = ["ik_app", "path_app", "tube_app"]
 
 
 def _show(out, draw):
+    """Draw into an Output widget. Redraws never overlap: a request that arrives while one is being
+    drawn (fast slider moves) is coalesced into one more redraw afterwards, with the latest values."""
+    import threading
+
     import matplotlib.pyplot as plt
     from IPython.display import display
 
-    with out:
-        out.clear_output(wait=True)
-        fig = draw()
-        display(fig)
-        plt.close(fig)
+    state = _DRAW_STATE.setdefault(id(out), {"lock": threading.Lock(), "pending": None})
+    state["pending"] = draw
+    if not state["lock"].acquire(blocking=False):
+        return
+    try:
+        while state["pending"] is not None:
+            job, state["pending"] = state["pending"], None
+            with out:
+                out.clear_output(wait=True)
+                fig = job()
+                display(fig)
+                plt.close(fig)
+    finally:
+        state["lock"].release()
+
+
+_DRAW_STATE: dict = {}
 
 
 def ik_app(lengths=(1.0, 0.8, 0.6), limits=((-2.6, 2.6), (-2.6, 2.6), (-2.6, 2.6))):
@@ -116,8 +132,9 @@ def tube_app(vtk: bool | None = None):
 
     sl = {k: W.FloatSlider(value=v, min=-4.5, max=4.5, step=0.1, description=k, continuous_update=False)
           for k, v in (("x", 2.0), ("y", 2.5), ("z", 0.5))}
-    pole = W.Dropdown(options={"pole +z": (0.0, 0.0, 1.0), "pole -z": (0.0, 0.0, -1.0), "pole +y": (0.0, 1.0, 0.0)},
-                      value=(0.0, 0.0, 1.0), description="pole")
+    pole = W.Dropdown(options={"pole +y (elbow up)": (0.0, 1.0, 0.0), "pole -y (knee down)": (0.0, -1.0, 0.0),
+                               "pole +z (toward you)": (0.0, 0.0, 1.0)},
+                      value=(0.0, 1.0, 0.0), description="pole")
     info = W.HTML()
     asset = data.tube(bones=2)
     pv = render.pyvista() if vtk is not False else None
@@ -161,7 +178,7 @@ def tube_app(vtk: bool | None = None):
     pl.add_mesh(bones, color="black", line_width=5)
     pl.add_mesh(ball, color="crimson")
     pl.add_axes()
-    pl.camera_position = [(9.0, 7.0, 13.0), (1.0, 1.0, 0.0), (0.0, 1.0, 0.0)]
+    pl.camera_position = [(0.5, 0.5, 16.0), (0.5, 0.5, 0.0), (0.0, 1.0, 0.0)]
     backend = render.jupyter_backend()
     status(r)
 

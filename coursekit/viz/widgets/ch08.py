@@ -55,16 +55,17 @@ def evaluate_expression(expression: str):
 
 def _table(f, x: float, steps) -> str:
     value, exact = N.derivative(f, x)
-    rows = [f"<tr><td>dual number</td><td></td><td><b>{exact:.16g}</b></td><td>exact</td></tr>"]
     fx = float(f(x))
+    rows = ["<tr><th>step h</th><th>forward difference</th><th>its error</th><th>central difference</th><th>its error</th></tr>"]
     for h in steps:
         fwd = (float(f(x + h)) - fx) / h
         cen = (float(f(x + h)) - float(f(x - h))) / (2 * h)
         rows.append(
-            f"<tr><td>h = {h:.0e}</td><td>forward {fwd:.12g} (error {abs(fwd - exact):.1e})</td>"
-            f"<td>central {cen:.12g}</td><td>error {abs(cen - exact):.1e}</td></tr>"
+            f"<tr><td>{h:.0e}</td><td>{fwd:.12g}</td><td>{abs(fwd - exact):.1e}</td>"
+            f"<td>{cen:.12g}</td><td>{abs(cen - exact):.1e}</td></tr>"
         )
-    head = f"<p>f({x:g}) = <b>{value:.16g}</b>, f'({x:g}) = <b>{exact:.16g}</b> (one evaluation on x + ε)</p>"
+    head = (f"<p>f({x:g}) = <b>{value:.16g}</b>; exact derivative by dual numbers f'({x:g}) = <b>{exact:.16g}</b> "
+            "(one evaluation of f on x + ε)</p>")
     return head + "<table>" + "".join(rows) + "</table>"
 
 

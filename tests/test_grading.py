@@ -1,0 +1,445 @@
+"""Unit tests of coursekit.grading: comparison, check, release, source extraction, the protocol.
+
+The grader end to end (hostile submissions) is in test_grading_hostile.py; the CI gate over the real
+chapters in test_grading_gate.py. A toy chapter "99" (tests/grading_fixtures/toy99.py) keeps these
+tests independent of the real chapters.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import coursekit as ck
+from coursekit.errors import GradingError
+from coursekit.grading import Case, Raises, Task, check, check_report, compare_values
+from coursekit.grading.compare import Mismatch, summarize
+from coursekit.grading.extract import notebook_code
+from coursekit.grading.protocol import safe_loads
+from coursekit.grading.release import exercise_is_pristine, release_all, release_notebook, release_text
+
+FIXTURES = Path(__file__).parent / "grading_fixtures"
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture
+def toy(monkeypatch):
+    """Register the toy chapter 99 for this test; afterwards put back what check() trapped."""
+    from coursekit.grading.traps import uninstall_traps
+
+    original = ck.transforms.quat_multiply
+    monkeypatch.syspath_prepend(str(FIXTURES))
+    monkeypatch.setenv("COURSEKIT_TASK_MODULES", "toy99")
+    monkeypatch.setenv("PYTHONPATH", str(FIXTURES) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    yield
+    uninstall_traps()
+    assert ck.transforms.quat_multiply is original and ck.quat_multiply is original
+
+
+# --------------------------------------------------------------------------- compare
+
+
+def test_compare_accepts_equal_within_tolerance():
+    a = np.arange(12.0).reshape(3, 4)
+    compare_values(a, a + 1e-10)
+    compare_values((a, 2.0, "x", None, True), [a, 2.0 + 1e-12, "x", None, np.bool_(True)])
+    compare_values({"K": a, "n": 3}, {"K": a.tolist(), "n": 3})
+    compare_values(np.array([np.nan, 1.0]), np.array([np.nan, 1.0]))
+
+
+def test_compare_reports_shape_mismatch():
+    with pytest.raises(Mismatch, match=r"shape mismatch: expected shape \(4, 4\), got \(3, 4\)"):
+        compare_values(np.eye(4), np.eye(4)[:3])
+
+
+def test_compare_reports_largest_difference_and_where():
+    e = np.zeros((2, 3, 4))
+    a = e.copy()
+    a[1, 2, 3] = 0.5
+    a[0, 0, 0] = 0.1
+    with pytest.raises(Mismatch) as info:
+        compare_values(e, a, where="B")
+    text = str(info.value)
+    assert "B: 2 of 24 entries differ" in text and "largest difference 0.5 at [1, 2, 3]" in text
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    shape=st.lists(st.integers(1, 5), min_size=1, max_size=3),
+    seed=st.integers(0, 2**31 - 1),
+    delta=st.floats(1e-3, 1e3),
+)
+def test_compare_finds_the_one_wrong_entry(shape, seed, delta):
+    rng = np.random.default_rng(seed)
+    e = rng.normal(size=shape)
+    a = e.copy()
+    idx = tuple(int(rng.integers(0, n)) for n in shape)
+    a[idx] += delta
+    with pytest.raises(Mismatch) as info:
+        compare_values(e, a)
+    assert f"at [{', '.join(map(str, idx))}]" in str(info.value)
+    assert "1 of" in str(info.value)
+
+
+def test_compare_ints_bools_strings_exactly():
+    with pytest.raises(Mismatch, match="expected 3, got 4"):
+        compare_values(3, 4)
+    with pytest.raises(Mismatch, match="expected True, got False"):
+        compare_values(True, False)
+    with pytest.raises(Mismatch, match="expected a bool"):
+        compare_values(True, 1)
+    with pytest.raises(Mismatch):
+        compare_values("lbs", "dqs")
+    with pytest.raises(Mismatch, match="exactly"):
+        compare_values(np.array([1, 2, 3]), np.array([1, 2, 4]))
+
+
+def test_compare_nested_names_the_path():
+    with pytest.raises(Mismatch, match=r"result\[1\]\['b'\]"):
+        compare_values((1.0, {"a": 1.0, "b": np.ones(2)}), (1.0, {"a": 1.0, "b": np.zeros(2)}))
+    with pytest.raises(Mismatch, match="expected 2 items, got 3"):
+        compare_values((1.0, 2.0), (1.0, 2.0, 3.0))
+    with pytest.raises(Mismatch, match="not convertible to numbers|expected an array"):
+        compare_values(np.ones(3), "abc")
+    with pytest.raises(Mismatch, match="NaN"):
+        compare_values(np.ones(3), np.array([1.0, np.nan, 1.0]))
+
+
+def test_compare_objects_field_by_field():
+    p = ck.Pose.identity(3)
+    q = p.copy()
+    compare_values(p, q)
+    q.translation[2, 1] = 1.0
+    with pytest.raises(Mismatch, match=r"result\.translation: 1 of 9 entries differ.*at \[2, 1\]"):
+        compare_values(p, q)
+    with pytest.raises(Mismatch, match="expected a Pose, got ndarray"):
+        compare_values(p, np.zeros((3, 3)))
+
+
+def test_summarize_is_short():
+    assert summarize(np.zeros((100, 4, 4))).startswith("array of shape (100, 4, 4), dtype float64")
+    assert summarize(1.0) == "1.0" and summarize(np.float64(0.125)) == "0.125"
+    assert len(summarize("x" * 1000)) <= 160
+
+    class Evil:
+        def __repr__(self):
+            raise RuntimeError("no")
+
+    assert summarize(Evil()) == "<Evil object>"
+
+
+# --------------------------------------------------------------------------- check
+
+
+def _add(a, b):
+    return np.asarray(a, dtype=float) + np.asarray(b, dtype=float)
+
+
+def test_check_all_passed_mentions_hidden_cases(toy, capsys):
+    check("99.add", _add)
+    out = capsys.readouterr().out
+    assert "all 4 visible cases passed" in out and "3 more hidden cases" in out
+    assert out.count("[pass]") == 4
+
+
+def test_check_failure_shows_input_expected_actual_hint(toy, capsys):
+    check("99.add", lambda a, b: np.asarray(a, dtype=float) - b)
+    out = capsys.readouterr().out
+    assert "[FAIL] two numbers" in out and "input: 1.0, 2.0" in out
+    assert "expected 3.0, got -1.0" in out and "hint: numpy adds arrays entry by entry" in out
+    assert "largest difference" in out and "Traceback" not in out
+
+
+def test_check_stub_is_not_attempted(toy, capsys):
+    def add(a, b):
+        """Sum."""
+        raise NotImplementedError
+
+    def count_positive(x):
+        raise NotImplementedError
+
+    check("99.add", add)
+    check("99.count_positive", count_positive)  # its Raises(TypeError) case must not spoil it
+    out = capsys.readouterr().out
+    assert out.count("not attempted yet") == 2
+
+
+def test_check_exception_is_one_or_two_lines(toy, capsys):
+    def add(a, b):
+        return 1 / 0 + a
+
+    check("99.add", add)
+    out = capsys.readouterr().out
+    assert "[ERROR] two numbers" in out and "ZeroDivisionError" in out
+    assert "of add: `return 1 / 0 + a`" in out and "Traceback" not in out
+
+
+@pytest.mark.parametrize(
+    "func",
+    [
+        lambda a, b: sys.exit(1),
+        lambda a, b: (_ for _ in ()).throw(KeyboardInterrupt()),
+        lambda a, b: (_ for _ in ()).throw(MemoryError()),
+        "not a function",
+    ],
+)
+def test_check_never_raises(toy, capsys, func):
+    check("99.add", func)
+    out = capsys.readouterr().out
+    assert out.startswith("Check 99.add")
+
+
+def test_check_unknown_task_and_report_object(toy, capsys):
+    check("99.nope", _add)
+    assert "unknown task '99.nope'" in capsys.readouterr().out
+    report = check_report("99.count_positive", lambda x: 0 if isinstance(x, str) else int(np.sum(np.asarray(x) > 0)))
+    assert not report.passed and report.status == "failed"  # the string case must raise TypeError
+    assert "expected TypeError to be raised" in report.text()
+    assert check_report("99.add", _add).passed
+
+
+def test_check_recursion_bomb_is_quick_and_short(toy, capsys):
+    def add(a, b):
+        return add(a, b)
+
+    check("99.add", add)
+    out = capsys.readouterr().out
+    assert "RecursionError" in out and len(out.splitlines()) < 30
+
+
+# --------------------------------------------------------------------------- release
+
+
+def _nb(cells):
+    return {"cells": cells, "metadata": {"kernelspec": {"name": "python3"}}, "nbformat": 4, "nbformat_minor": 5}
+
+
+def _code(src, i=0, outputs=None, tags=None):
+    cell = {"cell_type": "code", "id": f"c{i}", "metadata": {"tags": tags or []}, "source": src, "outputs": outputs or [], "execution_count": 3}
+    return cell
+
+
+SOLVED = '''def f(x):
+    """Double x."""
+    # hint: multiply
+    ### BEGIN SOLUTION
+    y = 2 * x
+    return y
+    ### END SOLUTION
+'''
+
+
+def test_release_replaces_regions_keeps_everything_else():
+    out = [{"output_type": "stream", "name": "stdout", "text": "hi"}]
+    md = {"cell_type": "markdown", "id": "m", "metadata": {}, "source": "Answer:\n### BEGIN SOLUTION\nsecret\n### END SOLUTION\n"}
+    nb = _nb([md, _code(SOLVED, 1, out, ["keep-me"]), _code("print(1)", 2, out)])
+    text, regions = release_text(json.dumps(nb), "solutions/03_x.ipynb")
+    assert regions == 2
+    ex = json.loads(text)
+    src = ex["cells"][1]["source"]
+    assert src == 'def f(x):\n    """Double x."""\n    # hint: multiply\n    raise NotImplementedError\n'
+    assert ex["cells"][0]["source"] == "Answer:\n*Your answer here.*\n"
+    assert all(c.get("outputs", []) == [] and c.get("execution_count") is None for c in ex["cells"] if c["cell_type"] == "code")
+    assert ex["cells"][1]["metadata"]["tags"] == ["keep-me"] and ex["cells"][2]["source"] == "print(1)"
+    assert "secret" not in text and "2 * x" not in text
+    assert ex["metadata"]["kernelspec"] == {"name": "python3"}
+    assert exercise_is_pristine(text)
+    again, _ = release_text(json.dumps(nb), "solutions/03_x.ipynb")
+    assert again == text  # deterministic
+    ns: dict = {}
+    exec(src, ns)
+    with pytest.raises(NotImplementedError):
+        ns["f"](1)
+
+
+def test_release_list_sources_and_nested_indentation():
+    src = ["class A:\n", "    def g(self):\n", "        if True:\n", "            ### BEGIN SOLUTION\n", "            return 1\n", "            ### END SOLUTION\n"]
+    ex = json.loads(release_text(json.dumps(_nb([_code(src)])))[0])
+    assert ex["cells"][0]["source"] == ["class A:\n", "    def g(self):\n", "        if True:\n", "            raise NotImplementedError\n"]
+
+
+@pytest.mark.parametrize(
+    "src, message",
+    [
+        ("def f():\n    ### BEGIN SOLUTION\n    return 1\n", r"line 2: `### BEGIN SOLUTION` has no matching"),
+        ("def f():\n    return 1\n    ### END SOLUTION\n", r"line 3: `### END SOLUTION` without"),
+        ("### BEGIN SOLUTION\n### BEGIN SOLUTION\n### END SOLUTION\n", r"line 2: `### BEGIN SOLUTION` inside the region opened on line 1"),
+    ],
+)
+def test_release_unmatched_markers_name_notebook_and_cell(src, message):
+    nb = _nb([_code("x = 1", 0), _code(src, 7)])
+    with pytest.raises(GradingError, match=r"solutions/04_y.ipynb: cell 1 \(id c7\): " + message):
+        release_text(json.dumps(nb), "solutions/04_y.ipynb")
+
+
+def _write(path: Path, nb) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(nb), encoding="utf-8")
+
+
+def test_release_check_force_and_refusal(tmp_path):
+    sol, ex = tmp_path / "solutions", tmp_path / "exercises"
+    _write(sol / "03_a.ipynb", _nb([_code(SOLVED)]))
+    assert [r.action for r in release_all(sol, ex, check=True)] == ["stale"]  # missing
+    assert [r.action for r in release_all(sol, ex)] == ["written"]
+    first = (ex / "03_a.ipynb").read_bytes()
+    assert [r.action for r in release_all(sol, ex)] == ["unchanged"]
+    assert [r.action for r in release_all(sol, ex, check=True)] == ["unchanged"]
+    # the solution changes: the untouched exercise is stale and is simply rewritten
+    _write(sol / "03_a.ipynb", _nb([_code(SOLVED.replace("Double", "Twice"))]))
+    assert [r.action for r in release_all(sol, ex, check=True)] == ["stale"]
+    assert [r.action for r in release_all(sol, ex)] == ["written"]
+    assert (ex / "03_a.ipynb").read_bytes() != first
+    # a student's work in exercises/ is not overwritten without --force
+    student = json.loads((ex / "03_a.ipynb").read_text())
+    student["cells"][0]["source"] = "def f(x):\n    return x + x\n"
+    (ex / "03_a.ipynb").write_text(json.dumps(student))
+    _write(sol / "03_a.ipynb", _nb([_code(SOLVED)]))
+    r = release_notebook(sol / "03_a.ipynb", ex / "03_a.ipynb")
+    assert r.action == "refused" and "changed since it was generated" in r.message and "--force" in r.message
+    assert "x + x" in (ex / "03_a.ipynb").read_text()
+    assert release_notebook(sol / "03_a.ipynb", ex / "03_a.ipynb", force=True).action == "written"
+    assert (ex / "03_a.ipynb").read_bytes() == first
+    (ex / "09_orphan.ipynb").write_text("{}")
+    assert [r.action for r in release_all(sol, ex, check=True)] == ["unchanged", "orphan"]
+
+
+def test_release_cli_exit_codes(tmp_path):
+    sol = tmp_path / "solutions"
+    _write(sol / "03_a.ipynb", _nb([_code(SOLVED)]))
+    run = lambda *a: subprocess.run([sys.executable, "-m", "coursekit", "release", *a], cwd=tmp_path, capture_output=True, text=True)  # noqa: E731
+    r = run("--check")
+    assert r.returncode == 1 and "exercises/03_a.ipynb is missing" in r.stderr
+    assert run().returncode == 0 and run("--check").returncode == 0
+    _write(sol / "04_b.ipynb", _nb([_code("def f():\n    ### BEGIN SOLUTION\n")]))
+    r = run()
+    assert r.returncode == 1 and "04_b.ipynb: cell 0 (id c0): line 2" in r.stderr
+    r = subprocess.run([sys.executable, "-m", "coursekit", "release", "--solutions", str(tmp_path / "none")], capture_output=True, text=True)
+    assert r.returncode == 2
+
+
+# --------------------------------------------------------------------------- extraction
+
+
+def test_extract_keeps_definitions_drops_calls():
+    cells = [
+        _code("import numpy as np\n%matplotlib inline\nG = 9.81\nprint('hi')\n", 0),
+        _code("def helper(x):\n    return G * x\n\nclass K:\n    pass\n\nck.grading.check('99.add', add)\n", 1),
+        _code("for i in range(10**9):\n    pass\nresult = check('x', f)\na, (b, c) = 1, (2, 3)\nobj.attr = 5\n", 2),
+        _code("def broken(:\n", 3),
+        _code("def add(a, b):\n    return helper(a) + b\nadd_alias = add\n", 4),
+    ]
+    code = notebook_code(_nb(cells))
+    kept = {c.index: c.keep for c in code.cells}
+    assert kept == {0: [0, 2], 1: [0, 1], 2: [2], 4: [0, 1]}
+    assert 3 in code.syntax_errors and {"helper", "add", "add_alias"} <= code.functions
+    assert "`broken`" in code.missing_message("broken", {3: "def broken(:\n"})
+    assert "found `add`" in code.missing_message("add_two", {})
+
+
+# --------------------------------------------------------------------------- protocol
+
+
+def test_safe_loads_refuses_code_and_accepts_data():
+    class Evil:
+        def __reduce__(self):
+            return (os.system, ("echo pwned",))
+
+    with pytest.raises(pickle.UnpicklingError):
+        safe_loads(pickle.dumps(Evil()))
+    with pytest.raises(pickle.UnpicklingError):
+        safe_loads(pickle.dumps(Path("x")))
+    value = (np.arange(6.0).reshape(2, 3), np.float32(1.5), {"a": [1, 2j]}, ck.Pose.identity(2), np.array([1, "x"], dtype=object))
+    back = safe_loads(pickle.dumps(value, protocol=5))
+    compare_values(value[:4], back[:4])
+    assert back[4].tolist() == [1, "x"]
+
+
+# --------------------------------------------------------------------------- sandbox
+
+
+def test_sandbox_blocks_writes_reads_and_processes(tmp_path):
+    work, secret = tmp_path / "work", tmp_path / "secret"
+    work.mkdir()
+    secret.mkdir()
+    (secret / "answer.txt").write_text("42")
+    (tmp_path / "outside.txt").write_text("keep")
+    cfg = json.dumps({"memory_bytes": 2**31, "protected": [str(secret)], "writable": [str(work)]})
+    script = f"""
+import os, subprocess, shutil
+from coursekit.grading.sandbox import enter
+enter()
+results = []
+def attempt(name, f):
+    try:
+        f()
+        results.append(name + ": allowed")
+    except PermissionError:
+        results.append(name + ": refused")
+attempt("write inside", lambda: open("inside.txt", "w").write("x"))
+attempt("write outside", lambda: open({str(tmp_path / 'new.txt')!r}, "w"))
+attempt("delete outside", lambda: os.remove({str(tmp_path / 'outside.txt')!r}))
+attempt("rmtree outside", lambda: shutil.rmtree({str(secret)!r}))
+attempt("read protected", lambda: open({str(secret / 'answer.txt')!r}).read())
+attempt("list protected", lambda: os.listdir({str(secret)!r}))
+attempt("symlink trick", lambda: (os.symlink({str(secret)!r}, "link"), open("link/answer.txt").read()))
+attempt("subprocess", lambda: subprocess.run(["cat", {str(secret / 'answer.txt')!r}]))
+attempt("os.system", lambda: os.system("true"))
+attempt("ctypes open", lambda: __import__("ctypes").CDLL(None).open)
+attempt("network", lambda: __import__("socket").create_connection(("127.0.0.1", 9), timeout=1))
+print("|".join(results))
+"""
+    r = subprocess.run([sys.executable, "-c", script], cwd=work, env={**os.environ, "COURSEKIT_SANDBOX": cfg}, capture_output=True, text=True)
+    got = dict(item.split(": ") for item in r.stdout.strip().split("|"))
+    assert got.pop("write inside") == "allowed"
+    assert set(got.values()) == {"refused"}, got
+    assert (tmp_path / "outside.txt").read_text() == "keep" and (secret / "answer.txt").exists()
+
+
+# --------------------------------------------------------------------------- tasks registry
+
+
+def test_registry_extension_and_duplicates(toy, monkeypatch, tmp_path):
+    from coursekit.grading.tasks import all_tasks, get_task
+
+    assert {"99.add", "99.quat_product", "99.count_positive"} <= set(all_tasks())
+    assert get_task("99.add").points == 2
+    (tmp_path / "dup99.py").write_text("from toy99 import TASKS\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("COURSEKIT_TASK_MODULES", "toy99,dup99")
+    with pytest.raises(GradingError, match="defined twice"):
+        all_tasks()
+    monkeypatch.setenv("COURSEKIT_TASK_MODULES", "no_such_module_99")
+    with pytest.raises(GradingError, match="cannot be imported"):
+        all_tasks()
+
+
+def test_task_defaults_still_work():
+    t = Task(id="98.x", function="x", points=1, visible=lambda rng: [Case((1,), expected=1)])
+    assert t.hidden_cases() == [] and t.compare is None and t.visible_cases()[0].expected == 1
+    assert Raises(GradingError).name == "GradingError"
+
+
+def test_check_warns_about_calling_the_reference(toy, capsys):
+    import inspect
+
+    def quat_product(a, b):
+        return ck.quat_multiply(a, b)
+
+    check("99.quat_product", quat_product)
+    out = capsys.readouterr().out
+    assert "calls coursekit.transforms.quat_multiply" in out and "0 points" in out
+    # outside a check the trapped function works as before, with its own signature
+    q = np.array([1.0, 0, 0, 0])
+    assert np.allclose(ck.quat_multiply(q, q), q)
+    assert list(inspect.signature(ck.quat_multiply).parameters)[:2] == ["a", "b"]
+    assert not hasattr(ck.quat_multiply, "__wrapped__")

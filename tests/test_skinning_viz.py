@@ -1,0 +1,191 @@
+"""Chapters 05/06 figures, scenes updated in place, the apps, and the graded tasks' cases."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+import pytest
+
+import coursekit as ck
+from coursekit.grading.compare import Raises, compare_values
+from coursekit.viz import render
+from coursekit.viz.skinning import SkinnedScene, joint_weights
+
+
+def test_joint_weights_add_up_to_one_per_vertex():
+    c = ck.data.character()
+    total = sum(joint_weights(c, j, 0) for j in c.skins[0].joints)
+    assert np.allclose(total, 1.0)
+    assert np.all(joint_weights(c, "tube_mesh" if "tube_mesh" in c.hierarchy.names else "character_mesh", 0) == 0)
+
+
+def test_figures_draw():
+    t = ck.data.tube(bones=2)
+    for fig in (
+        ck.viz.plot_frames(t, "bend", (0.0, 1.0), joint="bone_1"),
+        ck.viz.plot_methods(t, "bend", 1.0, joint="bone_1"),
+        ck.viz.plot_weight_profile(t),
+        ck.viz.plot_weight_sums(t, 0.8, "bend", 0.5),
+        ck.viz.plot_skinned(ck.data.robot_arm(), "wave", 1.0, method="rigid", joint="elbow"),
+    ):
+        png = fig._repr_png_()
+        assert png[:4] == b"\x89PNG" and len(png) > 5000
+
+
+def test_matplotlib_scene_updates_in_place():
+    r = ck.data.robot_arm()
+    sc = SkinnedScene(r, "wave", 0.0, "rigid", "elbow", backend="matplotlib")
+    poly, bones = sc.poly, list(sc.bone_artists)
+    before = sc.screenshot()
+    sc.update(time=1.0)
+    assert sc.poly is poly and sc.bone_artists == bones and len(sc.ax.collections) == 2
+    after = sc.screenshot()
+    assert np.abs(after.astype(float) - before).mean() > 0.1
+    assert set(sc.timings) == {"skin", "draw"} and sc.timings["skin"] > 0
+    verts = np.asarray(sc.poly.get_paths()[0].vertices) if sc.poly.get_paths() else None
+    assert verts is not None
+
+
+@pytest.fixture(scope="module")
+def pv_ok():
+    if render.pyvista() is None:
+        pytest.skip("VTK cannot render off screen here")
+    return True
+
+
+def test_pyvista_scene_updates_points_not_actors(pv_ok):
+    c = ck.data.character()
+    sc = SkinnedScene(c, "walk", 0.0, "lbs", "thigh_l", backend="pyvista", window_size=(200, 160))
+    mesh, actors = sc.mesh, dict(sc.plotter.actors)
+    img0 = sc.screenshot()
+    sc.update(time=0.3)
+    assert sc.mesh is mesh and dict(sc.plotter.actors).keys() == actors.keys()
+    assert all(sc.plotter.actors[k] is v for k, v in actors.items())
+    assert np.allclose(sc.mesh.points, c.skinned_positions("walk", 0.3)[0])
+    img1 = sc.screenshot()
+    assert np.abs(img1.astype(float) - img0).mean() > 0.05  # the render shows the new points
+    sc.update(joint="upper_arm_r")
+    assert np.allclose(sc.mesh.point_data["weight"], joint_weights(c, "upper_arm_r", 0))
+    assert np.abs(sc.screenshot().astype(float) - img1).mean() > 0.05
+    sc.close()
+
+
+def test_weighted_app_headless():
+    pytest.importorskip("ipywidgets")
+    from PIL import Image
+
+    app = ck.viz.widgets.ch06.weighted_skinning_app(ck.data.character(), size=(200, 160))
+    first = app.image.value
+    assert Image.open(io.BytesIO(first)).size[0] > 0
+    app.time.value = 0.4
+    assert app.image.value != first
+    assert "vertices" in app.readout.value and app.timings["total"] > 0
+    app.play.value = 10  # Play drives the time slider
+    assert np.isclose(app.time.value, 10 / app.fps)
+    app.animation.value = "wave"
+    assert app.time.max == pytest.approx(2.0) and app.time.value == 0.0
+    app.method.value = "rigid"
+    assert app.scene.method == "rigid"
+    app.xray.value = True
+    assert app.scene.xray
+    assert set(app.frame_times()) == {"skin", "draw", "encode", "total"}
+    expected = ["rigid", "lbs"] + (["dqs"] if hasattr(ck.skinning, "dqs") else [])
+    assert app.methods == expected
+
+
+def test_rigid_app_defaults():
+    pytest.importorskip("ipywidgets")
+    app = ck.viz.widgets.ch05.rigid_skinning_app(size=(160, 120))
+    assert app.asset.name == "robot_arm" and app.method.value == "rigid" and app.methods == ["rigid", "lbs"]
+    assert app.asset.hierarchy.names[app.joint.value] == "elbow"
+    tube_app = ck.viz.widgets.ch05.rigid_skinning_app(ck.data.tube(rigid=True), size=(160, 120))
+    assert tube_app.asset.name.startswith("tube")
+
+
+# --------------------------------------------------------------------------------------------------
+# graded tasks: cases are consistent, and a typical mistake fails at least one visible case
+# --------------------------------------------------------------------------------------------------
+
+TASK_IDS = ["05.skinning_matrices", "05.rigid_skin", "05.rigid_normals",
+            "06.lbs", "06.normalize_weights", "06.top_k_weights", "06.skin_normals"]
+
+
+def _run(task, fn, cases):
+    failed = 0
+    for case in cases:
+        try:
+            got = fn(*case.args, **case.kwargs)
+        except Exception as e:  # noqa: BLE001 - a case may expect an error
+            if isinstance(case.expected, Raises) and any(k.__name__ == case.expected.name for k in type(e).__mro__):
+                continue
+            failed += 1
+            continue
+        if isinstance(case.expected, Raises):
+            failed += 1
+            continue
+        try:
+            compare_values(case.expected, got, task.atol, task.rtol)
+        except AssertionError:
+            failed += 1
+    return failed
+
+
+def _mistakes():
+    sk = ck.skinning
+
+    def no_translation(V, J, S):
+        S = np.asarray(S)[J]
+        return np.einsum("vij,vj->vi", S[:, :3, :3], V)
+
+    def normals_as_vectors(N, J, S):
+        n = np.einsum("vij,vj->vi", np.asarray(S)[J][:, :3, :3], N)
+        return n / np.linalg.norm(n, axis=1, keepdims=True)
+
+    def lbs_first_only(V, J, W, S):
+        return sk.rigid(V, J[:, 0], S)
+
+    def global_sum(W):
+        return np.asarray(W) / np.sum(W)
+
+    def top_k_unsorted(J, W, k):
+        return np.asarray(J)[:, :k], sk.normalize_weights(np.asarray(W)[:, :k])
+
+    def blend_normals_naive(N, J, W, S):
+        A = np.einsum("vk,vkij->vij", W, np.asarray(S)[J][:, :, :3, :3])
+        n = np.einsum("vij,vj->vi", A, N)
+        return n / np.linalg.norm(n, axis=1, keepdims=True)
+
+    return {
+        "05.skinning_matrices": lambda K, joints, B: np.asarray(B) @ np.asarray(K)[joints],
+        "05.rigid_skin": no_translation,
+        "05.rigid_normals": normals_as_vectors,
+        "06.lbs": lbs_first_only,
+        "06.normalize_weights": global_sum,
+        "06.top_k_weights": top_k_unsorted,
+        "06.skin_normals": blend_normals_naive,
+    }
+
+
+@pytest.mark.parametrize("task_id", TASK_IDS)
+def test_task_cases(task_id):
+    task = ck.grading.get_task(task_id)
+    visible, hidden = task.visible_cases(), task.hidden_cases()
+    assert len(visible) >= 3 and len(hidden) > len(visible)
+    assert all(c.label for c in visible + hidden)
+    # the reference passes every case, visible and hidden
+    ref = {
+        "05.skinning_matrices": lambda K, joints, B: np.asarray(K)[joints] @ B,
+        "05.rigid_skin": ck.skinning.rigid,
+        "05.rigid_normals": ck.skinning.rigid_normals,
+        "06.lbs": ck.skinning.lbs,
+        "06.normalize_weights": ck.skinning.normalize_weights,
+        "06.top_k_weights": ck.skinning.top_k_weights,
+        "06.skin_normals": ck.skinning.skin_normals,
+    }[task_id]
+    assert _run(task, ref, visible + hidden) == 0
+    assert _run(task, _mistakes()[task_id], visible) > 0
+    # and the cases are the same every time (seeded)
+    again = task.visible_cases()
+    for a, b in zip(visible, again):
+        compare_values(a.expected, b.expected) if not isinstance(a.expected, Raises) else None
