@@ -216,6 +216,17 @@ class KeyframeController:
             self._rate = saved
         return self
 
+    def seek_keyframe(self, index: int, param: float = 0.0) -> "KeyframeController":
+        """Put the playhead in keyframe ``index`` at normalized time ``param`` (exactly, in ticks); returns self."""
+        if isinstance(index, bool) or not isinstance(index, numbers.Integral) or not 0 <= index < self.count:
+            raise AnimationError(f"keyframe index {index!r} is out of range 0..{self.count - 1}")
+        u = _finite_real(param, "param")
+        if not 0.0 <= u <= 1.0:
+            raise AnimationError(f"param: {u} is not in [0, 1]")
+        pos = self._starts[index] + round(Fraction(u) * self._dticks[index])
+        self._phase = pos % self._total if self._mode == "loop" else pos
+        return self
+
     def reset(self) -> "KeyframeController":
         """Back to the start of the first keyframe; returns self."""
         self._phase = 0

@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import cmath
 import math
-import numbers as _pynumbers
 import operator
 from typing import Callable, Iterable, Sequence
 

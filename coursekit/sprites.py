@@ -39,7 +39,7 @@ import numpy as np
 
 from .errors import SpriteError
 
-__all__ = ["SpriteSheet", "sample", "ORIGINS"]
+__all__ = ["SpriteSheet", "sample", "plane_uvs", "ORIGINS"]
 
 ORIGINS = ("bottom-left", "top-left")
 
@@ -132,9 +132,8 @@ class SpriteSheet:
                 raise SpriteError("margin and spacing are in pixels: give image_size=(width, height) as well")
             self.image_size = None
             self._cell_px = None
-            self._scale = 1.0 / n
-            self._step = 1.0 / n
-            self._start = np.zeros(2)
+            # lay the grid out in units of one cell, so that offsets are exact ratios such as row / rows
+            self._set_layout(n, np.ones(2))
             return
         size = _pair(image_size, "image_size", allow_zero=False)
         cell = (size - gaps) / n
@@ -158,9 +157,12 @@ class SpriteSheet:
             )
         self.image_size = size
         self._cell_px = cell
-        self._scale = cell / size
-        self._step = (cell + self.spacing) / size
-        self._start = self.margin / size
+        self._set_layout(size, cell)
+
+    def _set_layout(self, size: np.ndarray, cell: np.ndarray) -> None:
+        self._size_units = np.asarray(size, dtype=np.float64)
+        self._cell_units = np.asarray(cell, dtype=np.float64)
+        self._scale = self._cell_units / self._size_units
 
     # ------------------------------------------------------------------ construction helpers
 
@@ -241,11 +243,12 @@ class SpriteSheet:
         _check_origin(origin)
         col, row = self.cell(index)
         col, row = np.asarray(col, dtype=np.float64), np.asarray(row, dtype=np.float64)
-        ox = self._start[0] + col * self._step[0]
-        oy = self._start[1] + row * self._step[1]
-        if origin == "bottom-left":
-            oy = 1.0 - oy - self._scale[1]
-        return np.stack([ox, oy], axis=-1)
+        (W, H), (w, h) = self._size_units, self._cell_units
+        x0 = self.margin[0] + col * (w + self.spacing[0])
+        y0 = self.margin[1] + row * (h + self.spacing[1])  # from the top edge
+        # divide last: (rows - 1 - row) / rows is exact where 1 - (row + 1) / rows is not
+        oy = y0 / H if origin == "top-left" else (H - y0 - h) / H
+        return np.stack([x0 / W, oy], axis=-1)
 
     def uv_offsets(self, origin: str = "bottom-left") -> np.ndarray:
         """``(count, 2)`` every frame's UV offset: the slides' ``spriteSheet->offsets`` array."""
@@ -333,8 +336,7 @@ class SpriteSheet:
             cell = self._cell_px if self._cell_px is not None else np.array([img.shape[1], img.shape[0]]) * self._scale
             size = np.maximum(1, np.round(cell)).astype(int)
         w, h = (int(s) for s in _pair(size, "size", allow_zero=False))
-        jj, ii = np.meshgrid((np.arange(w) + 0.5) / w, (np.arange(h) + 0.5) / h)
-        uv = np.stack([jj, 1.0 - ii], axis=-1)  # default UVs of the plane, v up
+        uv = plane_uvs(w, h)
         return sample(img, self.uv_transform(uv, index), origin="bottom-left", filter=filter,
                       texels=self.texel_range(index, img.shape[1], img.shape[0]))
 
@@ -362,6 +364,22 @@ class SpriteSheet:
         px = "" if self.image_size is None else f", {self.image_size[0]:g}x{self.image_size[1]:g} px"
         nm = f" {self.name!r}" if self.name else ""
         return f"SpriteSheet{nm}({self.columns} columns, {self.rows} rows, {self.count} frames{px})"
+
+
+def plane_uvs(width: int, height: int) -> np.ndarray:
+    r"""Default UVs of a plane rasterized at ``width`` x ``height`` pixels, at the pixel centres, v up.
+
+    Row i (from the top), column j: :math:`\left((j + \tfrac12)/w,\ 1 - (i + \tfrac12)/h\right)`.
+
+    Returns
+    -------
+    uv : (height, width, 2) float
+    """
+    w, h = int(width), int(height)
+    if w < 1 or h < 1:
+        raise SpriteError(f"plane size {w} x {h}: both must be at least 1 pixel")
+    jj, ii = np.meshgrid((np.arange(w) + 0.5) / w, (np.arange(h) + 0.5) / h)
+    return np.stack([jj, 1.0 - ii], axis=-1)
 
 
 def sample(image, uv, origin: str = "bottom-left", filter: str = "nearest", texels=None) -> np.ndarray:

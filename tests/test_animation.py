@@ -255,3 +255,15 @@ def test_lerp_and_slerp():
     ref = Slerp([0, 1], r)([0.7]).as_quat()[0][[3, 0, 1, 2]]
     got = slerp(qa, qb, 0.7)
     np.testing.assert_allclose(np.abs(got @ ref), 1.0, atol=1e-12)
+
+
+def test_seek_keyframe_is_exact():
+    c = KeyframeController([0.1] * 8, "pingpong")
+    for i in range(8):
+        assert (c.seek_keyframe(i).current, c.param) == (i, 0.0)
+    assert (c.seek_keyframe(7, 1.0).current, c.param) == (7, 1.0)
+    assert c.seek_keyframe(3, 0.5).param == 0.5
+    with pytest.raises(AnimationError, match="out of range"):
+        c.seek_keyframe(8)
+    with pytest.raises(AnimationError, match="param"):
+        c.seek_keyframe(0, 1.5)

@@ -307,7 +307,10 @@ def test_lab_page_is_served_with_the_token(lab):
     with urllib.request.urlopen(req, timeout=30) as resp:
         html = resp.read().decode()
     assert resp.status == 200 and "JupyterLab" in html
-    assert "fetchNews" in json.dumps(lab.api("/lab/api/settings/@jupyterlab/apputils-extension:notification"))
+    # the overrides are applied as the schema's defaults: no news, no update check
+    schema = lab.api("/lab/api/settings/@jupyterlab/apputils-extension:notification")["schema"]
+    assert schema["properties"]["fetchNews"]["default"] == "false"
+    assert schema["properties"]["checkForUpdates"]["default"] is False
 
 
 def test_slider_redraws_a_matplotlib_figure(page, lab, tmp_path):

@@ -198,3 +198,39 @@ def test_godot_unsupported_input_raises(shared_data, tmp_path):
         read_godot_scene(bad).pose_local("fall", 0.7)
     with pytest.raises(CutoutError, match="cannot read"):
         read_godot_scene(tmp_path / "missing.tscn")
+
+
+def test_rig_figures_and_puppet_app():
+    import coursekit as ck
+    from coursekit.viz.widgets.ch02 import PuppetApp
+
+    rig = puppet()
+    fig = ck.viz.show_channel_roles(rig)
+    assert len(fig.axes) == 4 and all(len(ax.images) == len(rig.parts) for ax in fig.axes)
+    np.testing.assert_array_equal(rig.key_poses, puppet().key_poses)  # show_channel_roles restores the poses
+    app = PuppetApp(dpi=20)
+    first = app.image.value
+    app.play.value = 4  # 4 ticks of 0.08 s
+    assert app.rig.skeleton_controller.time == pytest.approx(0.32)
+    assert app.time.value == pytest.approx(0.32) and app.image.value != first
+    app.interpolation.value = "step"
+    assert app.rig.interpolation == "step"
+    app.time.value = 0.6
+    assert app.rig.skeleton_controller.current == 2
+
+
+def test_gbot_app_and_figure(shared_data):
+    import coursekit as ck
+    from coursekit.viz.widgets.ch02 import gbot_app
+
+    scene, atlas, credit = ck.data.load_gbot()
+    assert "Andreas Esau" in credit
+    fig = ck.viz.show_gbot_poses(scene, atlas, [(None, 0.0), ("run", 0.3)], credit=credit)
+    n_sub = sum(len(p.polygons) for p in scene.parts)
+    assert [len(ax.images) for ax in fig.axes] == [n_sub, n_sub]  # one clipped, affine-mapped image per sub-polygon
+    app = gbot_app()
+    app.dpi = 20
+    assert app.time.max == scene.animations["walk"].length
+    before = app.image.value
+    app.time.value = 1.0
+    assert app.image.value != before

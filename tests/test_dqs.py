@@ -85,6 +85,22 @@ def test_dqs_matches_kavan_algorithm_1(seed):
     np.testing.assert_allclose(tf.dq_transform_points(dqs_blend(J, W, S), P), ref, atol=1e-12)
 
 
+def test_influences_stored_strongest_first_and_ties():
+    # the fast path skips the row-wise argmax when every row is sorted; ties pick the first influence
+    rng = np.random.default_rng(11)
+    S = random_rigid(rng, 8)
+    J, W = random_influences(rng, 500, 4, 8)
+    order = np.argsort(-W, axis=1, kind="stable")
+    Js, Ws = np.take_along_axis(J, order, 1), np.take_along_axis(W, order, 1)
+    P = rng.normal(size=(500, 3))
+    Q = ptr.dual_quaternions_from_transforms(S)
+    np.testing.assert_allclose(dqs(P, Js, Ws, S), kavan_reference(P, Js, Ws, Q), atol=1e-12)
+    np.testing.assert_allclose(dqs(P, Js, Ws, S), dqs(P, J, W, S), atol=1e-12)
+    ties = np.full((500, 4), 0.25)
+    np.testing.assert_allclose(dqs(P, J, ties, S), kavan_reference(P, J, ties, Q), atol=1e-12)
+    np.testing.assert_allclose(dqs(P, J, ties, S), dqs_loop(P, J, ties, S), atol=1e-12)
+
+
 @SETTINGS
 @given(st.integers(0, 2**32 - 1), st.integers(1, 5), st.integers(1, 6))
 def test_dqs_equals_lbs_when_all_influences_share_one_rotation(seed, k, j):
@@ -316,6 +332,8 @@ def test_real_characters_skin_with_dqs(name, shared_data):
             size = float(np.ptp(l_, axis=0).max())
             # DQS and LBS differ only where influences rotate apart, and then by a fraction of the size
             assert np.abs(d - l_).max() <= 0.1 * size
+    for n in asset.skinned_normals(clip, 0.5 * duration, method="dqs"):
+        np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0, atol=1e-6)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -382,3 +400,19 @@ def test_dqs_matches_libigl_where_no_sign_flip_is_needed(tmp_path):
     )
     subprocess.run([str(IGL_PYTHON), "-c", code, str(tmp_path / "in.npz"), str(tmp_path / "out.npy")], check=True, timeout=120)
     np.testing.assert_allclose(dqs(P, J, W, S), np.load(tmp_path / "out.npy"), atol=1e-10)
+
+
+@SETTINGS
+@given(st.integers(0, 2**32 - 1))
+def test_batched_dual_quaternion_laws(seed):
+    rng = np.random.default_rng(seed)
+    a, b, c = (tf.dq_from_matrix(random_rigid(rng, 6)) for _ in range(3))
+    # associativity, the conjugate of a product, and unit dual quaternions closed under the product
+    np.testing.assert_allclose(tf.dq_multiply(tf.dq_multiply(a, b), c), tf.dq_multiply(a, tf.dq_multiply(b, c)), atol=1e-9)
+    np.testing.assert_allclose(tf.dq_quaternion_conjugate(tf.dq_multiply(a, b)),
+                               tf.dq_multiply(tf.dq_quaternion_conjugate(b), tf.dq_quaternion_conjugate(a)), atol=1e-9)
+    assert np.all(tf.dq_is_unit(tf.dq_multiply(a, b), atol=1e-9))
+    np.testing.assert_allclose(tf.dq_multiply(a, tf.dq_quaternion_conjugate(a)), tf.dq_identity(6), atol=1e-9)
+    # a normalized blend of unit dual quaternions is unit
+    w = rng.random((6, 1))
+    assert np.all(tf.dq_is_unit(tf.dq_normalize(w * a + (1 - w) * b), atol=1e-12))

@@ -19,9 +19,9 @@ SOLUTIONS = sorted((REPO / "solutions").glob("*.ipynb"))
 pytestmark = pytest.mark.skipif(not SOLUTIONS, reason="no solutions/*.ipynb yet: nothing to gate")
 
 
-def _grade(notebooks, out: Path) -> list[dict]:
+def _grade(notebooks, out: Path, *extra: str) -> list[dict]:
     proc = subprocess.run(
-        [sys.executable, "-m", "coursekit", "grade", *map(str, notebooks), "--json", str(out), "--jobs", "2", "--timeout", "120", "--quiet"],
+        [sys.executable, "-m", "coursekit", "grade", *map(str, notebooks), "--json", str(out), "--jobs", "2", "--timeout", "120", "--quiet", *extra],
         cwd=out.parent,
         capture_output=True,
         text=True,
@@ -67,5 +67,7 @@ def test_every_released_exercise_scores_zero_not_attempted(tmp_path):
     assert proc.returncode == 0, proc.stderr
     released = sorted(exercises.glob("*.ipynb"))
     assert [p.name for p in released] == [p.name for p in SOLUTIONS]
-    reports = _grade(released, tmp_path / "exercises.json")
+    # the functions are taken from the source either way; running the stubs' notebooks in a kernel
+    # too would double the gate's time and change no score
+    reports = _grade(released, tmp_path / "exercises.json", "--no-execute")
     assert not _problems(reports, "not_attempted", False), "\n".join(_problems(reports, "not_attempted", False))

@@ -46,6 +46,19 @@ def test_planar_chain_equals_hierarchy_fk():
         np.testing.assert_allclose(ck.forward_kinematics(arm.hierarchy, rev.pose(q))[-1], rev.end_transform(q), atol=1e-12)
 
 
+def test_revolute_chain_from_path_drives_the_skeleton():
+    arm = ck.data.arm(links=3)
+    chain = ik.RevoluteChain.from_path(arm.hierarchy, arm.base_pose, "shoulder", "hand")
+    assert chain.n == 3
+    for method in ik.METHODS:
+        r = ik.solve(chain, [1.0, 1.4, 0.0], method=method)
+        assert r.converged
+        K = ck.forward_kinematics(arm.hierarchy, chain.pose(r.angles))
+        np.testing.assert_allclose(K[arm.hierarchy.index("hand"), :3, 3], [1.0, 1.4, 0.0], atol=1e-6)
+    with pytest.raises(IKError, match="no joint"):
+        ik.RevoluteChain.from_path(arm.hierarchy, arm.base_pose, "hand", "hand")
+
+
 def test_revolute_chain_humanoid_arm():
     hum = ck.data.humanoid()
     names = hum.names

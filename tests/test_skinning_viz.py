@@ -63,6 +63,8 @@ def test_pyvista_scene_updates_points_not_actors(pv_ok):
     assert sc.mesh is mesh and dict(sc.plotter.actors).keys() == actors.keys()
     assert all(sc.plotter.actors[k] is v for k, v in actors.items())
     assert np.allclose(sc.mesh.points, c.skinned_positions("walk", 0.3)[0])
+    assert sc.mesh_actor.mapper.dataset is sc.mesh  # the rendered mesh is ours, not a copy
+    assert np.allclose(sc.mesh.point_data["Normals"], c.skinned_normals("walk", 0.3)[0])  # shading follows
     img1 = sc.screenshot()
     assert np.abs(img1.astype(float) - img0).mean() > 0.05  # the render shows the new points
     sc.update(joint="upper_arm_r")

@@ -206,3 +206,93 @@ def test_unclamped_bilinear_bleeds_into_the_neighbour():
     v_mid = sheet.uv_offset(1)[1] + 0.5 * sheet.uv_scale[1]
     assert 0 < sample(img, [u_edge, v_mid], filter="bilinear") < 1
     assert sample(img, [u_edge, v_mid], filter="bilinear", texels=sheet.texel_range(1)) == 1
+
+
+# ------------------------------------------------------------------------------------------------ data, figures, app
+
+
+def test_sheet_catalog_matches_the_manifest(shared_data):
+    import json
+
+    from coursekit.data.sheets import GBOT, SHEETS as CATALOG
+
+    manifest = {e["file"]: e for e in json.loads((shared_data / "MANIFEST.json").read_text())}
+    for entry in [*CATALOG.values(), GBOT["scene"], GBOT["atlas"]]:
+        m = manifest[entry["file"]]
+        assert entry["sha256"] == m["sha256"] and entry["url"] == m["pinned_url"]
+    for entry in CATALOG.values():
+        assert entry["attribution"] == manifest[entry["file"]]["attribution"]
+
+
+def test_private_resolver_reads_the_env_folder_and_fails_clearly(shared_data, monkeypatch, tmp_path):
+    from coursekit.data import registry, sheets
+    from coursekit.errors import DataError
+
+    monkeypatch.delattr(registry, "fetch", raising=False)
+    monkeypatch.setenv("COURSEKIT_DATA_DIR", str(shared_data))
+    e = sheets.SHEETS["bub"]
+    assert sheets._fetch(e["file"], e["url"], e["sha256"]) == shared_data / e["file"]
+    # nothing local and an unreachable address: a DataError that says what to do
+    monkeypatch.setenv("COURSEKIT_DATA_DIR", str(tmp_path))
+    monkeypatch.setattr(sheets, "__file__", str(tmp_path / "a" / "b" / "c" / "sheets.py"))
+    monkeypatch.setattr("pooch.os_cache", lambda name: tmp_path / "cache")
+    with pytest.raises(DataError, match="COURSEKIT_DATA_DIR"):
+        sheets._fetch("sprites/none.png", "http://127.0.0.1:9/none.png", "0" * 64)
+    with pytest.raises(DataError, match="no sheet 'nope'"):
+        sheets.load_sheet("nope")
+
+
+def test_procedural_sheets_are_laid_out_as_declared():
+    from coursekit.data.sheets import numbered_sheet, walk_cycle_sheet
+
+    a = numbered_sheet(5, 3, cell=(40, 30), count=13)
+    assert a.image.shape == (90, 200, 4) and a.sheet.count == 13
+    # each drawn cell has its own background colour; the empty cells are transparent
+    for i in range(13):
+        x0, y0, x1, y1 = (int(v) for v in a.sheet.pixel_rect(i))
+        assert a.image[y0 + 4, x0 + 4, 3] == 255
+    assert a.image[-5, -5, 3] == 0
+    w = walk_cycle_sheet(frames=6, columns=4, cell=(32, 48))
+    assert w.sheet.count == 6 and w.image.shape == (96, 128, 4)
+    assert not np.array_equal(w.sheet.plane_image(w.image, 1), w.sheet.plane_image(w.image, 3))
+
+
+def _drawn_pixels(fig) -> int:
+    import io
+
+    from PIL import Image
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=25)
+    img = np.asarray(Image.open(buf).convert("L"))
+    return int((img < 250).sum())
+
+
+def test_figures_draw_something():
+    import coursekit as ck
+
+    a = ck.data.numbered_sheet(4, 4)
+    c = ck.animation.KeyframeController([0.1] * 8)
+    w = ck.data.walk_cycle_sheet()
+    figs = (ck.viz.show_sheet(a, index=9, origin="top-left"), ck.viz.show_magnifier(a, index=3),
+            ck.viz.show_strip(w, controller=c, dt=0.1), ck.viz.show_controller_modes([0.2, 0.3]),
+            ck.viz.show_interpolation())
+    for fig in figs:
+        assert _drawn_pixels(fig) > 200
+    assert figs[0]._repr_png_()[:4] == b"\x89PNG"  # a returned figure shows itself in a notebook
+
+
+def test_sprite_player_plays():
+    from coursekit.viz.widgets.ch01 import SpritePlayer
+
+    app = SpritePlayer(durations=0.1, interval=100, dpi=20)
+    first = app.image.value
+    app.play.value = 3  # three ticks of 0.1 s
+    assert app.controller.current == 3 and app.frame.value == 3 and app.image.value != first
+    app.mode.value = "pingpong"
+    app.rate.value = -1.0
+    app.play.value = 5
+    assert app.controller.current == 1
+    app.frame.value = 6  # the slider seeks
+    assert app.controller.current == 6 and app.controller.param == 0.0
+    assert "uvOffset" in app.readout.value

@@ -4,6 +4,7 @@ hypothesis properties on random inputs."""
 from __future__ import annotations
 
 import itertools
+import zlib
 
 import numpy as np
 import pytest
@@ -434,7 +435,7 @@ BATCHED = sorted(_batch_inputs(np.random.default_rng(0), 2))
 
 @pytest.mark.parametrize("name", BATCHED)
 def test_batched_equals_per_item(name):
-    rng = np.random.default_rng(abs(hash(name)) % 2**32)
+    rng = np.random.default_rng(zlib.crc32(name.encode()))  # stable across runs, unlike hash()
     fn, args = _batch_inputs(rng, 6)[name]
     _assert_same(fn(*args), _per_item(fn, *args))
     # two leading axes behave like one

@@ -439,6 +439,11 @@ def _run_worker(code, tasks: list[Task], cases: dict[str, list], blobs: dict[str
                 finished = True
                 _wait(proc, kill=True)
                 break
+        for pipe in (proc.stdout, proc.stdin):
+            try:
+                pipe.close()
+            except OSError:
+                pass
         if finished:
             break
     return runs, notes

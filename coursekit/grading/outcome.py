@@ -84,8 +84,8 @@ def call_function(func: Callable, args: tuple, kwargs: dict) -> Outcome:
         value = func(*args, **kwargs)
     except ForbiddenCall as exc:
         return Outcome("forbidden", message=exc.name)
-    except NotImplementedError:
-        return Outcome("not_implemented")
+    except NotImplementedError as exc:
+        return Outcome("not_implemented", message="NotImplementedError", exc_types=tuple(c.__name__ for c in type(exc).__mro__))
     except KeyboardInterrupt:
         return Outcome("interrupted", message="interrupted")
     except BaseException as exc:  # noqa: BLE001 - SystemExit, RecursionError, MemoryError: all reported
@@ -107,7 +107,7 @@ def judge(case, outcome: Outcome, task) -> str | None:
     from .compare import Raises
 
     if isinstance(case.expected, Raises):
-        if outcome.kind == "error" and case.expected.name in outcome.exc_types:
+        if outcome.kind in ("error", "not_implemented") and case.expected.name in outcome.exc_types:
             return None
         if outcome.kind == "error":
             return f"expected {case.expected.name} to be raised, got {outcome.message}"

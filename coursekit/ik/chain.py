@@ -270,6 +270,18 @@ class RevoluteChain:
         lever = np.linalg.norm(np.diff(world[list(path), :3, 3], axis=0), axis=1)
         self._reach = float(lever.sum() + np.linalg.norm(self.end_offset))
 
+    @classmethod
+    def from_path(cls, hierarchy: Hierarchy, base_pose: Pose, start, end, axes=(0.0, 0.0, 1.0), limits=None,
+                  end_offset=(0.0, 0.0, 0.0)) -> "RevoluteChain":
+        """Every node from ``start`` down to the parent of ``end`` as a revolute joint, ``end`` as the end
+        effector: ``RevoluteChain.from_path(arm.hierarchy, arm.base_pose, "shoulder", "hand")``."""
+        path = hierarchy.chain(start, end)
+        if len(path) < 2:
+            raise IKError(f"from_path: {start!r} to {end!r} holds no joint before the end effector; "
+                          "give a start above the end")
+        return cls(hierarchy, base_pose, joints=path[:-1], end=path[-1], axes=axes, limits=limits,
+                   end_offset=end_offset)
+
     @property
     def dof(self) -> int:
         return self.n

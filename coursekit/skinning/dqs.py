@@ -213,11 +213,12 @@ def _weights(J, W, joint_count: int, vertex_count: int, normalize: bool):
         and np.issubdtype(Ja.dtype, np.integer)
         and Wa.dtype == np.float64
     ):
+        # As unsigned integers, negative indices become huge: one max checks both ends of the range.
+        Ju = Ja.view(Ja.dtype.str.replace("i", "u")) if Ja.dtype.kind == "i" else Ja
         with np.errstate(invalid="ignore"):
             sums = Wa @ np.ones(Wa.shape[1])
             ok = (
-                Ja.min() >= 0
-                and Ja.max() < joint_count
+                Ju.max() < joint_count
                 and Wa.min() >= 0.0
                 and np.abs(sums - 1.0).max() <= WEIGHT_SUM_ATOL
             )
@@ -236,6 +237,12 @@ def _inputs(vertices, joints, weights, skin, normalize, scale, rigid_atol):
 def _pivot_joints(J: np.ndarray, W: np.ndarray) -> np.ndarray:
     """Each vertex's pivot for the sign check: the joint of its largest weight (the first on ties)."""
     k = J.shape[1]
+    if k == 1:
+        return J[:, 0]
+    # Files and coursekit's own weight tools usually store influences strongest first; then the
+    # pivot is column 0 and the row-wise argmax (a third of the blend's time) can be skipped.
+    if len(W) and W[0, 0] >= W[0, 1:].max() and np.all(W[:, :1] >= W[:, 1:]):
+        return J[:, 0]
     return J.reshape(-1)[np.arange(len(J)) * k + np.argmax(W, axis=1)]
 
 
@@ -483,7 +490,8 @@ def dqs_blend(joints, weights, skin, *, scale: str = "error", normalize: bool = 
     ----------
     joints : (v, k) int
     weights : (v, k) float
-    skin : (j, 4, 4) float
+    skin : (j, 4, 4) float or (j, 8) float
+        Skinning matrices or their unit dual quaternions, as for :func:`dqs`.
 
     Returns
     -------

@@ -43,7 +43,7 @@ __all__ = [
 ]
 
 #: At most this many vertices per block on the fast path; the gathered matrices of a block, (b, k, 12)
-#: float64, stay near 3 MB (8192 vertices with 4 influences).
+#: float64, stay under 1 MB (2048 vertices with 4 influences).
 BLOCK_SIZE = 8192
 #: Below this many vertices a second thread costs more than it saves.
 _THREAD_MIN = 131072
@@ -220,8 +220,9 @@ def rigid_normals(normals, joint, skin) -> np.ndarray:
 
 
 def _block_rows(k: int) -> int:
-    """Vertices per block so that the gathered (b, k, 12) matrices stay near 3 MB."""
-    return max(1024, min(BLOCK_SIZE, (3 << 20) // (96 * max(k, 1))))
+    """Vertices per block so that the gathered (b, k, 12) matrices stay near 0.75 MB (in L2: measured
+    faster than bigger blocks, 2048 vertices with 4 influences)."""
+    return max(256, min(BLOCK_SIZE, (3 << 18) // (96 * max(k, 1))))
 
 
 def _blend_block(S12, J, W, G):

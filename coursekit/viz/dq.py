@@ -237,7 +237,7 @@ def candy_measure(asset=None, degrees=np.linspace(0.0, 180.0, 37), motion: str =
     return CandyMeasure(motion, deg, a[:, 0, 0], a[:, 1, 0], a[:, 0, 1], a[:, 1, 1], a[:, 0, 2], a[:, 0, 3], a[:, 1, 2], a[:, 1, 3])
 
 
-def ring_twist_angles(asset=None, degrees=np.linspace(0.0, 360.0, 73)) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def ring_twist_angles(asset=None, degrees=np.linspace(0.0, 360.0, 49)) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     r"""How far the middle ring turned about the bone axis under LBS and DQS, as the child twists 0..360 degrees.
 
     Under DQS the middle ring turns by half of the child's twist *the short way*: up to 180 degrees

@@ -91,16 +91,30 @@ def skeleton_segments(asset: SkinnedAsset, K: np.ndarray, joints_only: bool = Tr
     return K[shown, :3, 3], np.array(lines, dtype=np.int64).reshape(-1, 2)
 
 
-def _frame_data(asset: SkinnedAsset, animation, time: float, method: str):
-    K = asset.world_transforms(animation, time)
-    S = asset.skinning_matrices_from(K)
-    from .. import assets as _assets
+def _frame_data(asset: SkinnedAsset, animation, time: float, method: str, normals: bool = False):
+    """One frame of the pipeline: K, the skinned positions per primitive, and (if asked) unit normals.
 
+    Normals: the inverse transpose of the blended matrix (rigid: of the one joint's); where a primitive
+    stores none, or for dual quaternions, the area-weighted normals of the skinned triangles.
+    """
+    from .. import assets as _assets
     from .. import skinning as sk
 
+    K = asset.world_transforms(animation, time)
+    S = asset.skinning_matrices_from(K)
     fn = _assets._method(method, sk)
     positions = [fn(prim, S[prim.skin]) for prim in asset.primitives]
-    return K, positions
+    if not normals:
+        return K, positions
+    out = []
+    for prim, pos in zip(asset.primitives, positions):
+        if prim.normals is None or method == "dqs":
+            out.append(sk.vertex_normals(pos, prim.faces))
+        elif method == "rigid":
+            out.append(sk.rigid_normals(prim.normals, _assets._strongest(prim), S[prim.skin]))
+        else:
+            out.append(sk.lbs_normals(prim.normals, prim.joints, prim.weights, S[prim.skin], normalize=True))
+    return K, positions, out
 
 
 def _colors(asset, joint, method="lbs"):
@@ -331,24 +345,31 @@ class SkinnedScene:
                 render.notice()
         self.backend = "pyvista" if pv is not None else "matplotlib"
         t0 = _time.perf_counter()
-        K, positions = _frame_data(asset, animation, time, method)
+        K, positions, normals = _frame_data(asset, animation, time, method, normals=True)
         self.timings["skin"] = _time.perf_counter() - t0
-        self._build_pyvista(pv, K, positions, window_size) if pv is not None else self._build_mpl(K, positions, ax, view)
+        if pv is not None:
+            self._build_pyvista(pv, K, positions, normals, window_size)
+        else:
+            self._build_mpl(K, positions, ax, view)
 
     # -- building (once) ---------------------------------------------------------------------------
 
-    def _build_pyvista(self, pv, K, positions, window_size):
+    def _build_pyvista(self, pv, K, positions, normals, window_size):
         pts = np.concatenate(positions)
         faces = np.hstack([np.full((len(self._faces), 1), 3), self._faces]).ravel()
         self.mesh = pv.PolyData(pts.copy(), faces)
+        # our own skinned normals (rewritten every frame), not pyvista's smooth_shading, which would
+        # shade a copy of the mesh with the bind pose's normals
+        self.mesh.point_data["Normals"] = np.concatenate(normals)
+        self.mesh.point_data.active_normals_name = "Normals"
         self.plotter = pv.Plotter(off_screen=True, window_size=list(window_size))
         c = _colors(self.asset, self.joint, self.method)
         if c is not None:
             self.mesh.point_data["weight"] = c
-            self.mesh_actor = self.plotter.add_mesh(self.mesh, scalars="weight", cmap=_CMAP, clim=[0, 1], smooth_shading=True,
+            self.mesh_actor = self.plotter.add_mesh(self.mesh, scalars="weight", cmap=_CMAP, clim=[0, 1],
                                   scalar_bar_args={"title": f"weight of {self._joint_name()}"})
         else:
-            self.mesh_actor = self.plotter.add_mesh(self.mesh, color="#9ecae1", smooth_shading=True)
+            self.mesh_actor = self.plotter.add_mesh(self.mesh, color="#9ecae1")
         self.mesh_actor.prop.opacity = 0.45 if self.xray else 1.0
         jp, lines = skeleton_segments(self.asset, K)
         self.joints_poly = pv.PolyData(jp.copy())
@@ -438,7 +459,8 @@ class SkinnedScene:
         if joint != "keep":
             self.joint = joint
         t0 = _time.perf_counter()
-        K, positions = _frame_data(self.asset, self.animation, self.time, self.method)
+        frame = _frame_data(self.asset, self.animation, self.time, self.method, normals=self.backend == "pyvista")
+        K, positions = frame[0], frame[1]
         t1 = _time.perf_counter()
         pts = np.concatenate(positions)
         jp, _ = skeleton_segments(self.asset, K)
@@ -448,6 +470,9 @@ class SkinnedScene:
                 poly.points[:] = p
                 poly.GetPoints().Modified()
                 poly.Modified()
+            normals = self.mesh.point_data["Normals"]
+            normals[:] = np.concatenate(frame[2])
+            self.mesh.GetPointData().GetNormals().Modified()
             if joint_changed and self.joint is not None and "weight" in self.mesh.point_data:
                 # a new array under the same name: the mapper finds it by name, the actor stays
                 self.mesh.point_data.set_array(_colors(self.asset, self.joint, self.method), "weight")
@@ -492,7 +517,18 @@ class SkinnedScene:
                 buf = io.BytesIO()
                 PILImage.fromarray(self.screenshot()).save(buf, format="PNG")
                 return Image(data=buf.getvalue(), format="png")
-            return self.plotter.show(jupyter_backend=backend, **kwargs)
+            try:
+                return self.plotter.show(jupyter_backend=backend, **kwargs)
+            except Exception as e:  # an interactive backend that cannot start here: a still image instead
+                render.notice(f"Note: the interactive 3D view could not start ({type(e).__name__}); showing a still image.")
+                import io
+
+                from IPython.display import Image
+                from PIL import Image as PILImage
+
+                buf = io.BytesIO()
+                PILImage.fromarray(self.screenshot()).save(buf, format="PNG")
+                return Image(data=buf.getvalue(), format="png")
         return self.figure
 
     def screenshot(self) -> np.ndarray:

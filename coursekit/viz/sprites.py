@@ -80,8 +80,10 @@ def show_sheet(asset, sheet: SpriteSheet | None = None, index: int | None = None
     sheet.check_image(img)
     fig, ax = _axes(ax)
     top_left = origin == "top-left"
-    # imshow puts row 0 at the top of the extent: v = 1 (bottom-left) or v = 0 (top-left)
-    ax.imshow(img, extent=(0, 1, 0, 1) if not top_left else (0, 1, 1, 0), interpolation="nearest")
+    # imshow puts row 0 at the top of the extent: v = 1 (bottom-left) or v = 0 (top-left). An overview of a
+    # big sheet does not need every pixel: a strided copy draws much faster and the UV extent is unchanged.
+    k = max(1, int(np.ceil(max(img.shape[:2]) / 640)))
+    ax.imshow(img[::k, ::k], extent=(0, 1, 0, 1) if not top_left else (0, 1, 1, 0), interpolation="nearest")
     rects = sheet.uv_rect(np.arange(sheet.count), origin)
     from matplotlib.patches import Rectangle, FancyArrowPatch
 

@@ -98,9 +98,10 @@ class SpritePlayer:
                               self.readout, self.image])
         self.redraw()
 
-    def step(self, dt: float) -> None:
-        """Advance the controller by ``dt`` seconds (times the rate) and redraw."""
-        self.controller.update(dt)
+    def step(self, dt: float, times: int = 1) -> None:
+        """Advance the controller ``times`` times by ``dt`` seconds (times the rate) and redraw."""
+        for _ in range(int(times)):
+            self.controller.update(dt)
         self._follow()
         self.redraw()
 
@@ -129,12 +130,13 @@ class SpritePlayer:
         ticks = change["new"] - self._last_tick
         self._last_tick = change["new"]
         if ticks > 0:
-            self.step(ticks * self.interval / 1000.0)
+            # one update per tick, as a game loop does (so k ticks of 0.1 s land exactly on 0.1 s frames)
+            self.step(self.interval / 1000.0, ticks)
 
     def _on_frame(self, change) -> None:
         if self._following:
             return
-        self.controller.seek(float(sum(self.controller.durations[: change["new"]])))
+        self.controller.seek_keyframe(int(change["new"]))
         self.redraw()
 
     def _on_mode(self, change) -> None:

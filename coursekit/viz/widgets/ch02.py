@@ -78,7 +78,7 @@ class PuppetApp:
         self.time = W.FloatSlider(value=0.0, min=0.0, max=total, step=total / 100, description="skeleton t",
                                   readout_format=".2f")
         self.interpolation = W.Dropdown(options=["catmull-rom", "linear", "step"], value=self.rig.interpolation,
-                                        description="pose to pose")
+                                        description="pose to pose", style={"description_width": "initial"})
         self.rate = W.FloatSlider(value=1.0, min=-2.0, max=2.0, step=0.25, description="rate")
         self.readout = W.HTML()
         self.image = W.Image(format="png")
@@ -92,9 +92,10 @@ class PuppetApp:
                               self.readout, self.image])
         self.redraw()
 
-    def step(self, dt: float) -> None:
-        """Advance every controller of the rig by ``dt`` seconds and redraw."""
-        self.rig.update(dt)
+    def step(self, dt: float, times: int = 1) -> None:
+        """Advance every controller of the rig ``times`` times by ``dt`` seconds and redraw."""
+        for _ in range(int(times)):
+            self.rig.update(dt)
         self._following = True
         try:
             self.time.value = self.rig.skeleton_controller.time
@@ -114,7 +115,8 @@ class PuppetApp:
         ticks = change["new"] - self._last_tick
         self._last_tick = change["new"]
         if ticks > 0:
-            self.step(ticks * self.interval / 1000.0)
+            # one update per tick, as a game loop does (so k ticks of 0.1 s land exactly on 0.1 s frames)
+            self.step(self.interval / 1000.0, ticks)
 
     def _on_time(self, change) -> None:
         if self._following:

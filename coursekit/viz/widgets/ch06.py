@@ -89,8 +89,7 @@ class SkinningApp:
         names = self.asset.hierarchy.names
         joints = sorted({int(j) for s in self.asset.skins for j in s.joints})
         if joint is None:
-            counts = {j: sum(float(np.sum(w > 0.5)) for w in _weights_of(self.asset, j)) for j in joints}
-            joint = max(counts, key=counts.get) if counts else 0
+            joint = _default_joint(self.asset, joints)
         joint = self.asset.hierarchy.index(joint)
         clips = [c.name for c in self.asset.animations]
         self.fps = int(fps)
@@ -115,9 +114,12 @@ class SkinningApp:
                                   title=None)
         self.timings: dict = {}
         self.history: list[dict] = []
+        self._last_end = 0.0
+        self._skipped = 0
         self.animation.observe(self._on_animation, names="value")
         self.time.observe(self._on_change, names="value")
         self.play.observe(self._on_play, names="value")
+        self.play.observe(self._on_playing, names="playing")
         self.joint.observe(self._on_change, names="value")
         self.method.observe(self._on_change, names="value")
         self.xray.observe(self._on_xray, names="value")
@@ -158,6 +160,7 @@ class SkinningApp:
             "total": 1e3 * (t3 - t0),
         }
         self.history.append(self.timings)
+        self._last_end = _time.perf_counter()
         n = self.asset.vertex_count
         self.readout.value = (
             f"<code>{n:,} vertices, {_METHOD_LABELS[self.method.value]}: skin {self.timings['skin']:.1f} ms, "
@@ -182,7 +185,22 @@ class SkinningApp:
         self.redraw()
 
     def _on_play(self, change) -> None:
-        self.time.value = min(change["new"] / self.fps, self.time.max)  # triggers the redraw
+        t = min(change["new"] / self.fps, self.time.max)
+        # Play sends a value every 1/fps s. When a frame takes longer to draw, the values queue up and
+        # arrive back to back: move the slider without drawing those, so the animation keeps real time.
+        behind = _time.perf_counter() - self._last_end < 0.25 / self.fps
+        if behind and self.play.playing:
+            self.time.unobserve(self._on_change, names="value")
+            self.time.value = t
+            self.time.observe(self._on_change, names="value")
+            self._skipped += 1
+        else:
+            self.time.value = t  # triggers the redraw
+
+    def _on_playing(self, change) -> None:
+        if not change["new"] and self._skipped:  # stopped: draw the frame the slider shows
+            self._skipped = 0
+            self.redraw()
 
     def _on_animation(self, _change) -> None:
         d = self._duration()
@@ -196,6 +214,16 @@ class SkinningApp:
 
     def _repr_mimebundle_(self, **kwargs):
         return self.widget._repr_mimebundle_(**kwargs)
+
+
+def _default_joint(asset, joints) -> int:
+    """A joint whose weights show blending well: a leg's if there is one (it bends in a walk), else the
+    joint with the most vertices it shares with others (weight between 0.2 and 0.8)."""
+    names = asset.hierarchy.names
+    shared = {j: sum(float(np.sum((w > 0.2) & (w < 0.8))) for w in _weights_of(asset, j)) for j in joints}
+    legs = [j for j in joints if any(k in names[j].lower() for k in ("thigh", "leg", "knee"))]
+    pool = [j for j in legs if shared[j] > 0] or list(joints)
+    return max(pool, key=lambda j: shared[j]) if pool else 0
 
 
 def _weights_of(asset, joint):

@@ -57,8 +57,8 @@ class CandyApp:
         self._prim = prim
         self.size = size
         self._measures = {
-            "twist": D.candy_measure(self.asset, np.arange(0.0, 361.0, 7.5), "twist"),
-            "bend": D.candy_measure(self.asset, np.arange(0.0, 121.0, 5.0), "bend"),
+            "twist": D.candy_measure(self.asset, np.arange(0.0, 361.0, 10.0), "twist"),
+            "bend": D.candy_measure(self.asset, np.arange(0.0, 121.0, 10.0), "bend"),
         }
         lo, hi, step = self.RANGES[motion]
         self.motion = W.ToggleButtons(options=["twist", "bend"], value=motion, description="motion")
