@@ -31,6 +31,8 @@ dependencies:
       - playwright==1.66.0
       - pytransform3d==3.18.0
       - libigl==2.6.3
+      - pyyaml==6.0.4
+      - packaging==26.4
       # every other package at the version `make` uses, then coursekit itself
       - -r requirements/lock.txt
       - -e .

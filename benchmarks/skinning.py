@@ -62,6 +62,25 @@ def interleaved(fns: dict, repeat: int) -> dict:
     return best
 
 
+def interleaved_with_cpu(fns: dict, repeat: int) -> tuple[dict, dict]:
+    """Like :func:`interleaved`, plus each function's best CPU time (all threads of the process).
+
+    On a shared machine the wall clock also counts other people's work; CPU time counts only the work
+    done, so its ratios are the steadier ones (threads add up: two threads of 10 ms are 20 ms).
+    """
+    for f in fns.values():
+        f()
+    wall = {k: np.inf for k in fns}
+    cpu = {k: np.inf for k in fns}
+    for _ in range(repeat):
+        for k, f in fns.items():
+            c0, t0 = time.process_time(), time.perf_counter()
+            f()
+            wall[k] = min(wall[k], time.perf_counter() - t0)
+            cpu[k] = min(cpu[k], time.process_time() - c0)
+    return wall, cpu
+
+
 def copy_bandwidth(nbytes: int = 64 << 20, repeat: int = 7) -> float:
     """Bytes per second a numpy copy moves (read + write) between two preallocated arrays."""
     src = np.ones(nbytes // 8)
@@ -123,25 +142,32 @@ def section_lbs(args, results: dict) -> None:
             shape=(n, 4 * BONES),
         )
         fns["csr"] = lambda: csr @ affine_T(S)
+        ref = ck.skinning.lbs(V, J, W, S)
+        assert np.allclose(fns["csr"](), ref, atol=1e-10), "CSR formulation disagrees"
+        t, cpu = interleaved_with_cpu(fns, args.repeat)
         M = None
         if igl is not None:
             dense = np.zeros((n, BONES))
             np.add.at(dense, (np.repeat(np.arange(n), INFLUENCES), J.ravel()), W.ravel())
             M = igl.lbs_matrix(V, dense)  # once, on load: v x 4m dense (1.6 GB at 1M vertices)
             del dense
-            fns["igl"] = lambda: M @ affine_T(S)
-        ref = ck.skinning.lbs(V, J, W, S)
-        assert np.allclose(fns["csr"](), ref, atol=1e-10), "CSR formulation disagrees"
-        if M is not None:
-            assert np.allclose(fns["igl"](), ref, atol=1e-10), "libigl disagrees"
-        t = interleaved(fns, args.repeat)
+            igl_frame = lambda: M @ affine_T(S)  # noqa: E731
+            assert np.allclose(igl_frame(), ref, atol=1e-10), "libigl disagrees"
+            # timed on its own, after the others: its BLAS threads keep spinning for a while after
+            # each product and would be charged to whatever runs next
+            t_i, cpu_i = interleaved_with_cpu({"igl": igl_frame}, args.repeat)
+            t.update(t_i)
+            cpu.update(cpu_i)
         moved = V.nbytes + J.nbytes + W.nbytes + ref.nbytes
         floor = moved / bw
         t_igl = t.get("igl", np.nan)
-        rows.append({"n": n, **t, "floor": floor})
+        rows.append({"n": n, **t, "floor": floor, "cpu": cpu})
         print(f"{n:>10,} {t['ck'] * 1e3:>8.2f}ms {t['ck_checked'] * 1e3:>8.2f}ms {t_igl * 1e3:>8.2f}ms "
               f"{t['csr'] * 1e3:>8.2f}ms {floor * 1e3:>6.2f}ms {t['ck'] / t_igl:>9.3f} {t['ck'] / t['csr']:>7.3f} "
               f"{t['ck'] / floor:>8.1f}")
+        print(f"{'':>10} cpu time: coursekit {cpu['ck'] * 1e3:.2f}ms, libigl {cpu.get('igl', np.nan) * 1e3:.2f}ms, "
+              f"CSR {cpu['csr'] * 1e3:.2f}ms; ck/libigl {cpu['ck'] / cpu.get('igl', np.nan):.3f}, "
+              f"ck/CSR {cpu['ck'] / cpu['csr']:.3f}")
         del M, csr
     results["lbs"] = rows
     big = max(rows, key=lambda r: r["n"])

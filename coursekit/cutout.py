@@ -439,8 +439,12 @@ class GodotScene:
                 raise CutoutError(f"no animation {animation!r}; the scene has {', '.join(self.animations)}")
             anim = self.animations[animation]
             t = float(time)
-            if anim.loop_mode == 1 and anim.length > 0:
+            if anim.length > 0 and anim.loop_mode == 1:  # Godot 4: 1 loops
                 t = t % anim.length
+            elif anim.length > 0 and anim.loop_mode == 2:  # 2 plays back and forth
+                t = anim.length - abs(t % (2 * anim.length) - anim.length)
+            elif anim.loop_mode not in (0, 1, 2):
+                raise CutoutError(f"animation {anim.name!r}: loop_mode {anim.loop_mode} is not supported (0, 1 or 2)")
             for track in anim.tracks:
                 j = self.hierarchy.index(track.bone)
                 v = _sample_track(track, t, anim.name)

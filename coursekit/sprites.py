@@ -163,6 +163,19 @@ class SpriteSheet:
         self._size_units = np.asarray(size, dtype=np.float64)
         self._cell_units = np.asarray(cell, dtype=np.float64)
         self._scale = self._cell_units / self._size_units
+        # the slides' spriteSheet->offsets[]: one row per frame and origin, computed once
+        i = np.arange(self.count)
+        col, row = (i % self.columns).astype(np.float64), (i // self.columns).astype(np.float64)
+        (W, H), (w, h) = self._size_units, self._cell_units
+        x0 = self.margin[0] + col * (w + self.spacing[0])
+        y0 = self.margin[1] + row * (h + self.spacing[1])  # from the top edge
+        # divide last: (rows - 1 - row) / rows is exact where 1 - (row + 1) / rows is not
+        self._offsets = {
+            "top-left": np.stack([x0 / W, y0 / H], axis=-1),
+            "bottom-left": np.stack([x0 / W, (H - y0 - h) / H], axis=-1),
+        }
+        for a in self._offsets.values():
+            a.setflags(write=False)
 
     # ------------------------------------------------------------------ construction helpers
 
@@ -241,14 +254,7 @@ class SpriteSheet:
         offset : (2,) or (..., 2) float
         """
         _check_origin(origin)
-        col, row = self.cell(index)
-        col, row = np.asarray(col, dtype=np.float64), np.asarray(row, dtype=np.float64)
-        (W, H), (w, h) = self._size_units, self._cell_units
-        x0 = self.margin[0] + col * (w + self.spacing[0])
-        y0 = self.margin[1] + row * (h + self.spacing[1])  # from the top edge
-        # divide last: (rows - 1 - row) / rows is exact where 1 - (row + 1) / rows is not
-        oy = y0 / H if origin == "top-left" else (H - y0 - h) / H
-        return np.stack([x0 / W, oy], axis=-1)
+        return self._offsets[origin][self._index(index)]
 
     def uv_offsets(self, origin: str = "bottom-left") -> np.ndarray:
         """``(count, 2)`` every frame's UV offset: the slides' ``spriteSheet->offsets`` array."""

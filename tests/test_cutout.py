@@ -234,3 +234,17 @@ def test_gbot_app_and_figure(shared_data):
     before = app.image.value
     app.time.value = 1.0
     assert app.image.value != before
+
+
+def test_godot_loop_modes(shared_data):
+    scene = read_godot_scene(shared_data / GBOT)
+    walk = scene.animations["walk"]
+    L = walk.length
+    np.testing.assert_allclose(scene.pose_local("walk", 0.7 + 3 * L), scene.pose_local("walk", 0.7), atol=1e-9)
+    walk.loop_mode = 2  # pingpong: 0.7 s past the end is 0.7 s before it
+    np.testing.assert_allclose(scene.pose_local("walk", L + 0.7), scene.pose_local("walk", L - 0.7), atol=1e-9)
+    walk.loop_mode = 0  # no loop: the last keys hold
+    np.testing.assert_allclose(scene.pose_local("walk", 10 * L), scene.pose_local("walk", L), atol=1e-9)
+    walk.loop_mode = 7
+    with pytest.raises(CutoutError, match="loop_mode 7"):
+        scene.pose_local("walk", 0.1)

@@ -121,6 +121,22 @@ def test_blocks_and_threads_agree_with_the_reference():
     assert np.allclose(sk.lbs(V, J.astype(np.int32), W, S, validate=False), reference_lbs(V, J, W, S), atol=1e-12)
 
 
+@pytest.mark.parametrize("k", [1, 3, 4, 7])
+def test_numpy_and_sparse_kernels_agree(k):
+    # the fast path runs scipy's sparse kernels; the numpy path is its fallback: both must be exact
+    rng = np.random.default_rng(k)
+    v = 3 * sk.linear._SPARSE_ROWS + 5
+    V = rng.normal(size=(v, 3))
+    J, W = random_influences(rng, v, k, 11)
+    S = random_skin(rng, 11, scale=True)
+    S12 = np.ascontiguousarray(S[:, :3, :].reshape(-1, 12))
+    a, b = np.empty((v, 3)), np.empty((v, 3))
+    sk.linear._lbs_range_sparse(V, J.astype(np.intp), W, S12, a, 0, v)
+    sk.linear._lbs_range_numpy(V, J.astype(np.intp), W, S12, b, 0, v)
+    ref = reference_lbs(V, J, W, S)
+    assert np.allclose(a, ref, atol=1e-12) and np.allclose(b, ref, atol=1e-12)
+
+
 def test_blended_matrices_apply_like_lbs():
     rng = np.random.default_rng(2)
     V = rng.normal(size=(30, 3))

@@ -230,11 +230,23 @@ def main_grade(argv=None) -> int:
         progress.step(path.name)
         return report
 
-    if args.jobs == 1 or len(args.notebooks) == 1:
-        reports = [one(p) for p in args.notebooks]
-    else:
-        with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-            reports = list(pool.map(one, args.notebooks))
+    zygote = None
+    if opts.execute and len(args.notebooks) > 1 and os.environ.get("COURSEKIT_GRADE_NO_ZYGOTE") != "1":
+        # fresh kernels forked from a process that has done the imports: a second saved per notebook
+        from .grader import base_env
+        from .zygote import Zygote
+
+        zygote = Zygote(base_env())
+        opts.zygote = zygote.path
+    try:
+        if args.jobs == 1 or len(args.notebooks) == 1:
+            reports = [one(p) for p in args.notebooks]
+        else:
+            with ThreadPoolExecutor(max_workers=args.jobs) as pool:
+                reports = list(pool.map(one, args.notebooks))
+    finally:
+        if zygote is not None:
+            zygote.close()
     task_ids = sorted({e["id"] for r in reports for e in r["tasks"]})
     if args.json:
         args.json.write_text(json.dumps(reports, indent=2) + "\n", encoding="utf-8")

@@ -69,6 +69,7 @@ class GradeOptions:
     execute: bool = True
     protect: tuple[str, ...] = ()
     max_result_bytes: int = 64 * 2**20
+    zygote: str | None = None  # socket of a coursekit.grading.zygote fork server, if one runs
 
     @property
     def notebook_limit(self) -> float:
@@ -139,11 +140,15 @@ def _prepare_dir(root: Path) -> dict:
     if cache is not None:
         for f in cache.glob("fontlist-*.json"):
             shutil.copy(f, root / ".mpl" / f.name)  # saves matplotlib's font scan in every run
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("JPY_", "PYTHONSTARTUP", "COURSEKIT_SANDBOX"))}
+    env = base_env()
+    env.update(TMPDIR=str(root / "tmp"), MPLCONFIGDIR=str(root / ".mpl"), IPYTHONDIR=str(root / ".ipython"))
+    return env
+
+
+def base_env() -> dict:
+    """The environment of every process that runs student code (and of the zygote that forks kernels)."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("JPY_", "PYTHONSTARTUP", "COURSEKIT_SANDBOX", "COURSEKIT_ZYGOTE"))}
     env.update(
-        TMPDIR=str(root / "tmp"),
-        MPLCONFIGDIR=str(root / ".mpl"),
-        IPYTHONDIR=str(root / ".ipython"),
         MPLBACKEND="Agg",
         PYTHONDONTWRITEBYTECODE="1",
         OPENBLAS_NUM_THREADS="1",
@@ -188,12 +193,16 @@ def _kernel_notes(nb_text: str, workdir: Path, env: dict, opts: GradeOptions) ->
         if cell.cell_type == "code":
             cell.outputs = []
 
+    from .zygote import ENV_VAR, SHIM
+
+    if opts.zygote:
+        env = {**env, ENV_VAR: opts.zygote}
+    launcher = [sys.executable, "-S", "-c", SHIM] if opts.zygote else [sys.executable, "-m", "coursekit.grading.kernel"]
+
     class SandboxKernelManager(AsyncKernelManager):
         def format_kernel_cmd(self, extra_arguments=None):
             return [
-                sys.executable,
-                "-m",
-                "coursekit.grading.kernel",
+                *launcher,
                 "-f",
                 os.path.realpath(self.connection_file),
                 "--HistoryManager.enabled=False",
@@ -331,9 +340,14 @@ def _run_worker(code, tasks: list[Task], cases: dict[str, list], blobs: dict[str
     while start_task < len(tasks) and restarts <= budget:
         restarts += 1
         err_path = root / "tmp" / f"worker-{restarts}.err"
+        from .zygote import ENV_VAR, SHIM
+
+        if opts.zygote:
+            env.update({ENV_VAR: opts.zygote, ENV_VAR + "_KIND": "worker"})
+        launcher = [sys.executable, "-S", "-c", SHIM] if opts.zygote else [sys.executable, "-m", "coursekit.grading.worker"]
         with open(err_path, "wb") as err:
             proc = subprocess.Popen(
-                [sys.executable, "-m", "coursekit.grading.worker"],
+                launcher,
                 stdin=subprocess.PIPE,
                 stdout=subprocess.PIPE,
                 stderr=err,

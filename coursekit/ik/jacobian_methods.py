@@ -33,8 +33,6 @@ import math
 
 import numpy as np
 
-from ..errors import IKError
-
 __all__ = [
     "transpose_step",
     "pinv_step",

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..errors import IKError
 from .ccd import general_ccd, planar_ccd
-from .chain import PlanarChain, RevoluteChain
+from .chain import PlanarChain
 from .fabrik import general_fabrik, planar_fabrik
 from .jacobian_methods import general_jacobian_solve, planar_jacobian_solve
 from .result import METHODS, IKResult, check_max_iter, check_tol, check_vector

@@ -15,7 +15,8 @@ Vertices are points (homogeneous w = 1), normals are directions (w = 0, no trans
 
 Every ``*_loop`` function is the slides' per-vertex loop, written for reading; the functions without
 ``_loop`` compute the same thing batched, in blocks of vertices so that no temporary grows with the
-mesh (a few MB at most), on up to two threads for big meshes (numpy releases the GIL).
+mesh (under 1 MB a block), on up to two threads for big meshes (numpy and scipy's sparse kernels
+release the GIL). ``benchmarks/skinning.py`` times :func:`lbs` against libigl and scipy.sparse.
 """
 
 from __future__ import annotations
@@ -103,8 +104,12 @@ def _influences(joints, weights, V, S, normalize, atol, validate):
         W = np.asarray(weights, dtype=np.float64)
         if J.ndim == 1:
             J, W = J[:, None], W[:, None] if W.ndim == 1 else W
-        if J.shape != W.shape or J.shape[0] != V.shape[0]:
+        if J.ndim != 2 or J.shape != W.shape or J.shape[0] != V.shape[0]:
             raise WeightsError(f"joints {J.shape}, weights {W.shape} and vertices {V.shape} disagree; all need v rows")
+        if J.shape[1] == 0:
+            raise WeightsError("joints and weights have 0 influences per vertex; every vertex needs at least one")
+        if J.size and not np.issubdtype(J.dtype, np.integer):
+            raise WeightsError(f"joints: expected integer joint indices, got dtype {J.dtype}")
         return J, (validate_weights(J, W)[1] if normalize else W)
     return validate_weights(joints, weights, S.shape[0], normalize=normalize, atol=atol, vertex_count=V.shape[0])
 
@@ -239,15 +244,92 @@ def _blend_block(S12, J, W, G):
     return a.reshape(b, 3, 4)
 
 
-def _lbs_range(V, J, W, S12, out, start, stop):
+def _bad_index(jb: np.ndarray, j: int, offset: int):
+    bad = (jb < 0) | (jb >= j)
+    v = int(np.flatnonzero(bad.any(axis=1))[0])
+    raise WeightsError(
+        f"vertex {offset + v}: joint index {int(jb[v][bad[v]][0])} is out of range for {j} skin matrices; use 0..{j - 1}"
+    )
+
+
+def _lbs_range_numpy(V, J, W, S12, out, start, stop):
     rows = _block_rows(J.shape[1])
     G = np.empty((rows, J.shape[1], 12))
     for s in range(start, stop, rows):
         e = min(s + rows, stop)
+        if J[s:e].min() < 0 or J[s:e].max() >= S12.shape[0]:
+            _bad_index(J[s:e], S12.shape[0], s)
         M = _blend_block(S12, J[s:e], W[s:e], G)
         o = out[s:e]
         np.einsum("bij,bj->bi", M[:, :, :3], V[s:e], out=o)
         o += M[:, :, 3]
+
+
+# The sparse kernels of scipy (C++, they release the GIL): y += A x for a CSR matrix A, for one or
+# several right-hand sides. Used through their low-level entry points so that no matrix object is
+# built per block; if this scipy lacks them, the numpy path above does the same work.
+try:  # pragma: no branch
+    from scipy.sparse import _sparsetools as _st
+
+    _csr_matvec, _csr_matvecs = _st.csr_matvec, _st.csr_matvecs
+except Exception:  # pragma: no cover - a scipy without the private module
+    _csr_matvec = _csr_matvecs = None
+
+_SPARSE_ROWS = 4096
+_sparse_index_cache: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+
+def _sparse_indices(k: int):
+    """Row pointers of the (b x j) weight matrix (k entries a row), and the block-diagonal structure of
+    the per-vertex 3x4 matrices (row 3 v + r: columns 1 + 3 v + c for x, y, z and column 0, which holds
+    the constant 1 of the homogeneous point); computed once per k."""
+    if k not in _sparse_index_cache:
+        b = _SPARSE_ROWS
+        weight_ptr = np.arange(0, k * b + 1, k, dtype=np.intp)
+        final_ptr = np.arange(0, 12 * b + 1, 4, dtype=np.intp)
+        cols = np.empty((b, 3, 4), dtype=np.intp)
+        cols[:, :, :3] = 1 + 3 * np.arange(b, dtype=np.intp)[:, None, None] + np.arange(3, dtype=np.intp)
+        cols[:, :, 3] = 0
+        _sparse_index_cache[k] = (weight_ptr, final_ptr, cols.ravel())
+    return _sparse_index_cache[k]
+
+
+def _lbs_range_sparse(V, J, W, S12, out, start, stop):
+    r"""The skinning equation as two sparse products per block of b vertices.
+
+    1. blend: the b x j matrix of weights (row v holds :math:`w_{v,i}` in column :math:`n_{v,i}`) times the
+       j x 12 skin matrices gives every vertex's blended 3x4 matrix :math:`M_v` -- the joint indices and
+       weights themselves are the matrix's column indices and values, so nothing is copied;
+    2. apply: the block-diagonal 3b x (1 + 3b) matrix of the :math:`M_v` times (1, x_0, y_0, z_0, x_1, ...),
+       the block's vertices behind one shared homogeneous 1.
+    """
+    k = J.shape[1]
+    j = S12.shape[0]
+    weight_ptr, final_ptr, final_idx = _sparse_indices(k)
+    x = S12.ravel()
+    M = np.empty((_SPARSE_ROWS, 12))
+    point = np.empty(1 + 3 * _SPARSE_ROWS)
+    point[0] = 1.0
+    for s in range(start, stop, _SPARSE_ROWS):
+        e = min(s + _SPARSE_ROWS, stop)
+        b = e - s
+        jb = J[s:e]
+        if jb.min() < 0 or jb.max() >= j:  # the C kernel would read outside the skin: never let it
+            _bad_index(jb, j, s)
+        m = M[:b]
+        m.fill(0.0)
+        _csr_matvecs(b, j, 12, weight_ptr[: b + 1], jb.ravel(), W[s:e].ravel(), x, m.ravel())
+        point[1 : 1 + 3 * b] = V[s:e].ravel()
+        o = out[s:e]
+        o.fill(0.0)
+        _csr_matvec(3 * b, 1 + 3 * b, final_ptr[: 3 * b + 1], final_idx[: 12 * b], m.ravel(), point[: 1 + 3 * b], o.ravel())
+
+
+def _lbs_range(V, J, W, S12, out, start, stop):
+    if _csr_matvecs is not None:
+        _lbs_range_sparse(V, J, W, S12, out, start, stop)
+    else:  # pragma: no cover
+        _lbs_range_numpy(V, J, W, S12, out, start, stop)
 
 
 def lbs(
@@ -262,8 +344,12 @@ def lbs(
 ) -> np.ndarray:
     r"""Linear blend skinning, the skinning equation :math:`v' = \sum_{0 \le i < k} w_i\, S_{n_i}\, v`.
 
-    Computed as the blended matrix :math:`M = \sum_i w_i S_{n_i}` applied to v (the same sum, fewer
-    products), in blocks of :data:`BLOCK_SIZE` vertices.
+    Computed as the blended matrix :math:`M_v = \sum_i w_i S_{n_i}` applied to v (the same sum, fewer
+    products), in blocks of 4096 vertices: the blend is the sparse product of the vertices' weights
+    (the joint indices are its column indices) with the skin matrices, the application a block-diagonal
+    sparse product, both in scipy's C++ kernels, with no temporary above 0.4 MB per block; meshes of
+    more than 131072 vertices are split over two threads. (Where scipy lacks those kernels, a numpy
+    path does the same: gather, a stack of small matmuls, einsum.)
 
     Parameters
     ----------
@@ -300,10 +386,9 @@ def lbs(
     S = _skin(skin)
     V = _points(vertices)
     J, W = _influences(joints, weights, V, S, normalize, atol, validate)
-    if not validate and J.size and (J.min() < 0 or J.max() >= S.shape[0]):
-        raise WeightsError(f"joints: an index is out of range for {S.shape[0]} skin matrices")
-    J = J.astype(np.intp, copy=False)  # np.take's native index type: no cast per block
+    J = np.ascontiguousarray(J, dtype=np.intp)  # the kernels' index type: no cast per block
     W = np.ascontiguousarray(W, dtype=np.float64)
+    V = np.ascontiguousarray(V)
     S12 = np.ascontiguousarray(S[:, :3, :].reshape(-1, 12))
     out = np.empty_like(V)
     n = len(V)
@@ -312,7 +397,7 @@ def lbs(
         _lbs_range(V, J, W, S12, out, 0, n)
     else:
         # split on block boundaries, one contiguous range per thread
-        rows = _block_rows(J.shape[1])
+        rows = _SPARSE_ROWS
         per = -(-n // (threads * rows)) * rows
         futures = [
             _executor().submit(_lbs_range, V, J, W, S12, out, s, min(s + per, n)) for s in range(0, n, per)
@@ -391,6 +476,8 @@ def lbs_normals(
     S = _skin(skin)
     N = _points(normals, "normals")
     J, W = _influences(joints, weights, N, S, normalize, atol, validate)
+    if not validate and J.size and (J.min() < 0 or J.max() >= S.shape[0]):
+        _bad_index(np.asarray(J).reshape(len(J), -1), S.shape[0], 0)
     S12 = np.ascontiguousarray(S[:, :3, :].reshape(-1, 12))
     out = np.empty_like(N)
     rows = _block_rows(J.shape[1])

@@ -368,7 +368,7 @@ def plot_twist_flip(asset=None, fig=None):
     ax = fig.subplots()
     ax.plot(deg, da_line, "C0-", lw=1.5)
     ax.plot(deg, da, "C0o", ms=3, label="DQS")
-    ax.plot(deg, la, "C3.", ms=4, label="LBS (radius shrinks to 0 at 180)")
+    ax.plot(deg, la, "o", color="C3", mfc="none", ms=7, label="LBS (same turn, but its radius shrinks to 0 at 180)")
     ax.plot(deg, deg / 2, "k:", label=r"$\theta/2$ (the long way)")
     ax.axvline(180, color="0.5", lw=1)
     ax.set_xlabel("twist of the child bone (degrees)")

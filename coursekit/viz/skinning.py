@@ -108,8 +108,10 @@ def _frame_data(asset: SkinnedAsset, animation, time: float, method: str, normal
         return K, positions
     out = []
     for prim, pos in zip(asset.primitives, positions):
-        if prim.normals is None or method == "dqs":
+        if prim.normals is None or (method == "dqs" and not hasattr(sk, "dqs_normals")):
             out.append(sk.vertex_normals(pos, prim.faces))
+        elif method == "dqs":
+            out.append(sk.dqs_normals(prim.normals, prim.joints, sk.normalize_weights(prim.weights), S[prim.skin]))
         elif method == "rigid":
             out.append(sk.rigid_normals(prim.normals, _assets._strongest(prim), S[prim.skin]))
         else:

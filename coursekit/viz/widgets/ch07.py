@@ -34,7 +34,7 @@ def _show(out, draw):
 _DRAW_STATE: dict = {}
 
 
-def ik_app(lengths=(1.0, 0.8, 0.6), limits=((-2.6, 2.6), (-2.6, 2.6), (-2.6, 2.6))):
+def ik_app(lengths=(1.0, 0.8, 0.6), limits=((-1.2, 2.5), (0.0, 2.4), (-1.5, 1.5))):
     """A planar arm: set the target with the sliders, pick the solver; see the chain after each
     iteration (faded), the error per iteration of every solver on a log scale, and the joint limits
     (orange wedges). Returns the ipywidgets box."""
