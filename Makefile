@@ -36,11 +36,15 @@ $(STAMP): pyproject.toml requirements/lock.txt requirements/bootstrap.txt
 	@mkdir -p $(VENV)/share/vtk-wasm-empty
 	@touch $(STAMP)
 
+# VTK_DEFAULT_OPENGL_WINDOW is set to the window class that the probe saw working, so that pyvista used
+# directly in a notebook renders too; never to an empty string (VTK crashes on that).
 lab: setup
 	@echo "JupyterLab on notebooks/ (lessons), exercises/ and solutions/ sit beside it; Ctrl-C stops it."
-	VTK_DEFAULT_OPENGL_WINDOW="$$($(PY) -c 'from coursekit.viz import render; print(render.probe_offscreen().window)')" \
-	VTK_WASM_DIR_OVERRIDE=$(CURDIR)/$(VENV)/share/vtk-wasm-empty \
-	$(VENV)/bin/jupyter lab --ServerApp.root_dir=$(CURDIR) --LabApp.default_url=/lab/tree/notebooks \
+	@win="$$($(PY) -c 'from coursekit.viz import render; print(render.probe_offscreen().window)')"; \
+	if [ -n "$$win" ]; then export VTK_DEFAULT_OPENGL_WINDOW="$$win"; else unset VTK_DEFAULT_OPENGL_WINDOW; \
+	    echo "note: VTK cannot render off screen here, 3D views use matplotlib (python -m coursekit doctor)"; fi; \
+	export VTK_WASM_DIR_OVERRIDE=$(CURDIR)/$(VENV)/share/vtk-wasm-empty; \
+	exec $(VENV)/bin/jupyter lab --ServerApp.root_dir=$(CURDIR) --LabApp.default_url=/lab/tree/notebooks \
 	    --port=$(PORT) $(ROOT_FLAG) $(LAB_ARGS)
 
 # Unit, property, grading and browser tests in tests/, plus nbval on every stored lesson and solution.

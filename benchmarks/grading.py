@@ -60,8 +60,11 @@ def main() -> None:
             sys.exit(f"grading failed (exit {proc.returncode}): {proc.stderr[-2000:]}")
         reports = json.loads(out.read_text())
     full = sum(r["total"] == r["max_total"] > 0 for r in reports)
+    for r in reports:
+        if r["total"] != r["max_total"] or "seconds" not in r:
+            print(f"not full marks: {r['path']}: {r.get('notes')} {[(t['id'], t['status'], t['message']) for t in r['tasks'] if t['status'] != 'passed']}")
     per_minute = 60 * len(reports) / wall
-    inner = sorted(r["seconds"] for r in reports)
+    inner = sorted(r.get("seconds", 0.0) for r in reports)
     print(f"notebook: {notebook.relative_to(REPO) if notebook.is_relative_to(REPO) else notebook}")
     print(f"graded {len(reports)} copies with --jobs {args.jobs} in {wall:.1f} s ({full} with full marks)")
     print(f"  {per_minute:.1f} submissions per minute (target: at least 30)")

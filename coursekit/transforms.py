@@ -484,7 +484,7 @@ def trs_to_matrix(translation=None, rotation=None, scale=None) -> np.ndarray:
     return m
 
 
-def matrix_to_trs(m) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def matrix_to_trs(m, shear_tol: float = 1e-4) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     r"""Translation, rotation and scale of affine matrices :math:`M = T R S` without shear.
 
     The scale of each axis is the length of the matching column of the 3x3 block. A matrix with a
@@ -495,6 +495,8 @@ def matrix_to_trs(m) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     ----------
     m : (..., 4, 4) float
         Affine matrices whose last row is ``(0, 0, 0, 1)``.
+    shear_tol : float
+        Largest cosine allowed between two columns of the 3x3 block.
 
     Returns
     -------
@@ -506,13 +508,23 @@ def matrix_to_trs(m) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     Raises
     ------
     MatrixError
-        If a matrix has a zero scale (no rotation can be recovered).
+        If a matrix has a zero scale (no rotation can be recovered) or shear (no T R S gives it).
     """
     m = _array(m, "m", (4, 4))
     a = m[..., :3, :3]
     s = np.linalg.norm(a, axis=-2)
     if np.any(s < _EPS):
         raise MatrixError(f"m: matrix at index {_first_bad(np.any(s < _EPS, axis=-1))} has a zero scale; no rotation to recover")
+    unit = a / np.linalg.norm(a, axis=-2, keepdims=True)
+    gram = np.swapaxes(unit, -1, -2) @ unit
+    # A sheared block has non-orthogonal columns: no T R S reproduces it, so say so instead of
+    # returning a rotation that is silently wrong.
+    sheared = np.abs(gram - np.eye(3)).max(axis=(-1, -2)) > shear_tol
+    if np.any(sheared):
+        raise MatrixError(
+            f"m: matrix at index {_first_bad(sheared)} has shear (its 3x3 columns are not orthogonal), "
+            "so it is not T R S; remove the shear or keep the matrix as it is"
+        )
     det = np.linalg.det(a)
     s = np.where((det < 0)[..., None] & (np.arange(3) == 0), -s, s)
     r = a / s[..., None, :]
@@ -630,8 +642,9 @@ def dq_from_matrix(m) -> np.ndarray:
     Parameters
     ----------
     m : (..., 4, 4) float
-        Rotation plus translation. Scale or shear cannot be encoded in a dual quaternion; only the
-        rotation nearest the 3x3 block is kept.
+        Rotation plus translation only. A dual quaternion cannot hold scale or shear, and this
+        function does not check for them: :func:`coursekit.skinning.dqs` rejects scaled skin matrices
+        (or splits them off with ``scale="two_phase"``).
 
     Returns
     -------

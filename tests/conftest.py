@@ -9,6 +9,11 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 
+# `make test` runs pytest with --nbval on tests/, notebooks/ and solutions/ at once. Notebooks under
+# tests/ are fixtures (the grader's hostile submissions loop forever, delete files, ...): never
+# execute them as nbval tests. The glob's * also matches "/", so this covers every depth.
+collect_ignore_glob = ["*.ipynb"]
+
 
 @pytest.fixture(scope="session")
 def shared_data() -> Path:

@@ -166,6 +166,14 @@ def workspace(tmp_path_factory) -> Path:
     ]
     (root / "scratch").mkdir()
     nbformat.write(nb, root / "scratch" / "slider.ipynb")
+    view = nbformat.v4.new_notebook()
+    view.metadata["kernelspec"] = nb.metadata["kernelspec"]
+    view.cells = [
+        nbformat.v4.new_code_cell("from coursekit.viz import render\npv = render.pyvista()\nprint(render.jupyter_backend())"),
+        nbformat.v4.new_code_cell("plotter = pv.Plotter(window_size=(300, 300))\n"
+                                  "plotter.add_mesh(pv.Sphere(), color='orange')\nplotter.show()"),
+    ]
+    nbformat.write(view, root / "scratch" / "trame_view.ipynb")
     return root
 
 
@@ -330,3 +338,22 @@ def test_chapter_04_runs_and_its_slider_moves_the_figure(page, lab, tmp_path):
         _run_all(page)
         assert not _errors_in_outputs(page), f"{path}: {_errors_in_outputs(page)}"
         _move_slider_and_check_figure(page, path)
+
+
+def test_live_lab_gets_an_interactive_trame_view_without_noise(page, lab, tmp_path):
+    from coursekit.viz import render
+
+    if not render.available():
+        pytest.skip(f"VTK cannot render off screen here: {render.probe_offscreen().reason}")
+    path = "scratch/trame_view.ipynb"
+    with _screenshot_on_failure(page, lab, tmp_path):
+        _open(page, lab, path)
+        _run_all(page)
+        cells = page.locator(".jp-Notebook .jp-CodeCell")
+        assert cells.nth(0).locator(".jp-OutputArea-output").inner_text().strip() == "trame"
+        view = cells.nth(1)
+        assert view.locator(".jp-OutputArea-output").inner_text().strip() == "", \
+            "the 3D cell should show the view only (no 'Using wasm_dir', no traceback)"
+        frame = view.frame_locator("iframe").first
+        frame.locator("canvas").first.wait_for(state="visible")
+        assert not _errors_in_outputs(page)

@@ -228,3 +228,21 @@ def test_not_a_notebook_is_reported_not_crashed(tmp_path):
     assert report["total"] == 0 and {t["status"] for t in report["tasks"]} == {"error"}
     assert "not a readable notebook" in report["notes"][0]
     assert bad.read_bytes() == b"\x00\xffnot json"
+
+
+def test_one_notebook_uses_a_plain_kernel_and_worker(tmp_path):
+    """Grading a single notebook starts no zygote: the kernel and the worker are ordinary processes."""
+    sub = tmp_path / "99_toy.ipynb"
+    shutil.copy(FIXTURES / "hostile" / "99_segfault.ipynb", sub)
+    proc = subprocess.run(
+        [sys.executable, "-m", "coursekit", "grade", str(sub), "--json", str(tmp_path / "g.json"), "--timeout", "20"],
+        env=_env(),
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads((tmp_path / "g.json").read_text())[0]
+    tasks = {t["id"]: t for t in report["tasks"]}
+    assert tasks["99.add"]["status"] == "error" and "SIGSEGV" in tasks["99.add"]["message"]
+    assert tasks["99.quat_product"]["status"] == "passed" and report["total"] == 4
+    assert any("the kernel died in cell 4" in n for n in report["notes"])

@@ -505,3 +505,14 @@ def test_nan_quaternion_is_a_value_error_too():
 def test_bad_shapes_and_values_say_which_argument(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+def test_matrix_to_trs_rejects_shear_instead_of_a_wrong_rotation():
+    m = np.eye(4)
+    m[0, 1] = 0.5  # x leans into y: no T R S gives this
+    with pytest.raises(MatrixError, match="shear"):
+        tf.matrix_to_trs(m)
+    # a tiny shear within the tolerance still decomposes (float noise from files)
+    m[0, 1] = 1e-7
+    t, q, s = tf.matrix_to_trs(m)
+    assert np.allclose(tf.trs_to_matrix(t, q, s), m, atol=1e-6)

@@ -8,7 +8,7 @@ lines of the report. The grader runs the same cases plus hidden ones, elsewhere.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Callable
 
 from .compare import Raises, summarize
 from .outcome import call_function, judge

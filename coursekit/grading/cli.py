@@ -142,7 +142,7 @@ def _write_csv(path: Path, reports: list[dict], task_ids: list[str]) -> None:
 
 def main_grade(argv=None) -> int:
     """Grade notebooks. Exit 0 when grading completed (whatever the scores), 2 for unusable arguments."""
-    from .grader import GradeOptions, grade_submission
+    from .grader import GradeOptions, _oneline, grade_submission
     from .tasks import all_tasks
 
     parser = argparse.ArgumentParser(
@@ -225,7 +225,7 @@ def main_grade(argv=None) -> int:
                 sha = hashlib.sha256(path.read_bytes()).hexdigest()
             except OSError:
                 sha = ""
-            report = {"path": str(path), "sha256": sha, "chapter": None, "tasks": [], "total": 0.0, "max_total": 0.0, "notes": [f"the grader failed on this submission: {type(exc).__name__}: {exc}"]}
+            report = {"path": str(path), "sha256": sha, "chapter": None, "tasks": [], "total": 0.0, "max_total": 0.0, "notes": [f"the grader failed on this submission: {_oneline(exc)}"], "seconds": 0.0}
         report["notes"] = list(dict.fromkeys(report.get("notes", [])))
         progress.step(path.name)
         return report

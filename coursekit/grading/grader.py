@@ -16,6 +16,11 @@ For one submission (:func:`grade_submission`):
    it), and award each task its points when every case passes.
 5. Hash the file again (and put the original bytes back if anything changed it).
 
+When the command line grades several notebooks it starts a fork server
+(:mod:`coursekit.grading.zygote`) that has imported ipykernel, numpy, matplotlib and coursekit once;
+every kernel and every worker is then a fresh process forked from it, which saves most of each
+process's start-up (set ``COURSEKIT_GRADE_NO_ZYGOTE=1`` to start them the ordinary way).
+
 Statuses: ``passed``, ``failed`` (a wrong answer), ``error`` (an exception, a crash, a missing
 function), ``timeout``, ``not_attempted`` (the stub still raises ``NotImplementedError``) and
 ``forbidden`` (the function called coursekit's own implementation of the task).
@@ -27,6 +32,7 @@ import asyncio
 import hashlib
 import json
 import os
+import pickle
 import re
 import shutil
 import signal
@@ -95,9 +101,9 @@ def protected_paths(extra=()) -> list[str]:
 def tasks_for_notebook(path: Path, nb: dict | None, tasks: dict[str, Task], chapter: str | None = None) -> tuple[str | None, list[Task]]:
     """The chapter of a submission and its tasks.
 
-    From ``chapter`` if given; else the first ``NN_`` in the file name with tasks (``04_bind_pose.ipynb``,
-    ``alice_04_bind_pose.ipynb``); else ``metadata.coursekit.generated_from`` (set by release); else
-    the ids in the notebook's check cells.
+    From ``chapter`` if given; else ``metadata.coursekit.generated_from`` (set by release, kept in a
+    student's copy); else the last ``NN_topic`` in the file name with tasks (``04_bind_pose.ipynb``,
+    ``alice_04_bind_pose.ipynb``, ``st02_01_sprites.ipynb``); else the ids in its check cells.
     """
 
     def of(ch):
@@ -105,15 +111,17 @@ def tasks_for_notebook(path: Path, nb: dict | None, tasks: dict[str, Task], chap
 
     if chapter:
         return chapter, of(chapter)
-    for m in re.finditer(r"(?<!\d)(\d{2})_", Path(path).name):
-        if of(m.group(1)):
-            return m.group(1), of(m.group(1))
     if isinstance(nb, dict):
         meta = nb.get("metadata", {})
         origin = meta.get("coursekit", {}).get("generated_from", "") if isinstance(meta, dict) and isinstance(meta.get("coursekit"), dict) else ""
         m = re.search(r"(?<!\d)(\d{2})_", str(origin))
         if m and of(m.group(1)):
             return m.group(1), of(m.group(1))
+    # the last `NN_topic` in the name: a student's prefix ("st02_", "group_12_") comes first
+    for m in reversed(list(re.finditer(r"(?<![0-9])([0-9]{2})_(?=[A-Za-z])", Path(path).name))):
+        if of(m.group(1)):
+            return m.group(1), of(m.group(1))
+    if isinstance(nb, dict):
         text = json.dumps(nb.get("cells", []))
         for m in re.finditer(r"check\(\s*\\?[\"'](\d{2})\.", text):
             if of(m.group(1)):
@@ -260,6 +268,18 @@ def _kernel_notes(nb_text: str, workdir: Path, env: dict, opts: GradeOptions) ->
                 loop.run_until_complete(km.shutdown_kernel(now=True))
         except Exception:  # noqa: BLE001
             pass
+        # sockets and the ZeroMQ context are per submission: release them, or a class of 500
+        # notebooks runs out of file descriptors
+        try:
+            if client.kc is not None:
+                client.kc.stop_channels()
+        except Exception:  # noqa: BLE001
+            pass
+        try:
+            if getattr(km, "_created_context", False):
+                km.context.destroy(linger=0)
+        except Exception:  # noqa: BLE001
+            pass
         try:
             loop.run_until_complete(loop.shutdown_asyncgens())
         except Exception:  # noqa: BLE001
@@ -359,7 +379,7 @@ def _run_worker(code, tasks: list[Task], cases: dict[str, list], blobs: dict[str
         job = {"cells": cells, "skip": skip, "tasks": job_tasks, "start_task": start_task, "max_result_bytes": opts.max_result_bytes}
         reader = FrameReader(proc.stdout, opts.max_result_bytes + 2**20)
         try:
-            data = __import__("pickle").dumps(job, protocol=5)
+            data = pickle.dumps(job, protocol=5)
             proc.stdin.write(len(data).to_bytes(8, "big") + data)
             proc.stdin.flush()
             proc.stdin.close()
@@ -589,6 +609,15 @@ def suspicious_code(nb: dict) -> list[str]:
 # --------------------------------------------------------------------------- one submission
 
 
+def _oneline(exc: BaseException) -> str:
+    """``Type: message (file:line in function)`` of an exception, for a note."""
+    import traceback
+
+    frames = traceback.extract_tb(exc.__traceback__)
+    where = f" ({Path(frames[-1].filename).name}:{frames[-1].lineno} in {frames[-1].name})" if frames else ""
+    return f"{type(exc).__name__}: {str(exc)[:200]}{where}"
+
+
 def _cases_for(task: Task, cache: dict) -> tuple[list, list]:
     import pickle
 
@@ -645,7 +674,10 @@ def grade_submission(path, tasks: dict[str, Task], opts: GradeOptions | None = N
             (kdir / path.name).write_bytes(original)
             env = _prepare_dir(kdir)
             env["COURSEKIT_SANDBOX"] = _sandbox(kdir, opts, protect, opts.notebook_limit)
-            report["notes"] += _kernel_notes(original.decode("utf-8"), kdir, env, opts)
+            try:
+                report["notes"] += _kernel_notes(original.decode("utf-8"), kdir, env, opts)
+            except Exception as exc:  # noqa: BLE001 - our bug: the grade does not depend on the kernel
+                report["notes"].append(f"the notebook could not be run: {_oneline(exc)}")
         report["notes"] += suspicious_code(nb)
         code = notebook_code(nb)
         raw_cells = {i: ("".join(c.get("source", "")) if isinstance(c.get("source"), list) else str(c.get("source", ""))) for i, c in enumerate(nb["cells"]) if isinstance(c, dict)}
@@ -654,7 +686,11 @@ def grade_submission(path, tasks: dict[str, Task], opts: GradeOptions | None = N
         if gradable:
             wdir = root / "worker"
             wdir.mkdir()
-            runs, notes = _run_worker(code, gradable, case_lists, blobs, wdir, opts, protect)
+            try:
+                runs, notes = _run_worker(code, gradable, case_lists, blobs, wdir, opts, protect)
+            except Exception as exc:  # noqa: BLE001 - our bug: report it per task, keep the report
+                failure = f"the grader failed while running the tasks: {_oneline(exc)}"
+                runs = {t.id: _TaskRun(status="error", message=failure) for t in gradable}
         report["notes"] += notes
         for t in chosen:
             if t.id in broken:

@@ -13,7 +13,7 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Any, Callable
 
-from .compare import Mismatch, compare_values
+from .compare import compare_values
 
 __all__ = ["Outcome", "call_function", "describe_exception", "judge"]
 

@@ -68,7 +68,7 @@ _CTYPES_DENY = {
     "unlink", "unlinkat", "rmdir", "rename", "renameat", "renameat2", "remove", "truncate", "truncate64",
     "system", "popen", "fork", "vfork", "clone", "clone3", "execv", "execve", "execvp", "execvpe", "execl",
     "execlp", "execle", "fexecve", "posix_spawn", "posix_spawnp", "syscall", "chmod", "chown", "link",
-    "symlink", "mkdir", "name_to_handle_at", "open_by_handle_at",
+    "symlink", "mkdir", "name_to_handle_at", "open_by_handle_at", "connect", "bind", "socket",
 }
 
 

@@ -124,6 +124,17 @@ def serve(path: str) -> None:
     from .tasks import all_tasks
 
     try:
+        # most lessons' solution notebooks draw a figure: pyplot's import is their largest start-up cost
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot  # noqa: F401
+
+        import coursekit.viz  # noqa: F401
+    except Exception:  # noqa: BLE001 - without matplotlib, kernels import it themselves
+        pass
+
+    try:
         import importlib
 
         for task in all_tasks().values():

@@ -523,6 +523,8 @@ def _base_pose(r: _Reader, order: np.ndarray) -> Pose:
             try:
                 tt, qq, ss = matrix_to_trs(m)
             except CourseKitError as e:
+                if "shear" in str(e):
+                    raise r.error(f"{what} matrix has shear; coursekit poses are translation, rotation and scale only") from None
                 raise r.error(f"{what} matrix cannot be decomposed into TRS: {e}") from None
             back = trs_to_matrix(tt, qq, ss)
             if not np.allclose(back, m, atol=1e-5 * max(1.0, float(np.abs(m).max()))):

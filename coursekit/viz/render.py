@@ -323,9 +323,15 @@ def jupyter_backend() -> str:
 def _quiet_trame_vtklocal() -> None:
     # trame-vtklocal downloads VTK's WASM bundle from the internet when it starts, and prints a
     # traceback into the cell when it cannot. An existing empty override folder stops the download.
-    if os.environ.get("VTK_WASM_DIR_OVERRIDE"):
-        return
     if importlib.util.find_spec("trame_vtklocal") is None:
+        return
+    if os.environ.get("COURSEKIT_VTKLOCAL", "") != "1":
+        # trame-pyvista loads trame-vtklocal "if available" for every Jupyter view, and even with the
+        # override it prints "Using wasm_dir: ..." twice into the student's cell. The course never
+        # uses the WASM view, so it is made unavailable to that optional import (COURSEKIT_VTKLOCAL=1
+        # keeps it).
+        sys.modules.setdefault("trame.widgets.vtklocal", None)
+    if os.environ.get("VTK_WASM_DIR_OVERRIDE"):
         return
     folder = cache_dir() / "vtk-wasm-empty"
     try:

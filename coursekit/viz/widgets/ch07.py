@@ -124,6 +124,8 @@ def tube_app(vtk: bool | None = None):
     place; a PNG per change elsewhere), else with matplotlib 3D after a one-line notice. ``vtk=False``
     forces matplotlib.
     """
+    import threading
+
     import ipywidgets as W
 
     from .. import ik as vik
@@ -168,17 +170,22 @@ def tube_app(vtk: bool | None = None):
 
     _, V, r = vik.ik_skinned_tube(target(), pole.value, asset)
     F = asset.primitives[0].faces
-    mesh = pv.PolyData(V.copy(), np.hstack([np.full((len(F), 1), 3), F]).ravel())
+    faces = np.hstack([np.full((len(F), 1), 3), F]).ravel()
+    mesh = pv.PolyData(V.copy(), faces)
     bones = pv.lines_from_points(r.positions.copy())
     ball = pv.Sphere(radius=0.15)
     ball_rest = ball.points.copy()
     ball.points = ball_rest + np.asarray(target())
-    pl = pv.Plotter(window_size=(640, 480))
-    pl.add_mesh(mesh, color="lightsteelblue", smooth_shading=True, opacity=0.85)
-    pl.add_mesh(bones, color="black", line_width=5)
-    pl.add_mesh(ball, color="crimson")
-    pl.add_axes()
-    pl.camera_position = [(0.5, 0.5, 16.0), (0.5, 0.5, 0.0), (0.0, 1.0, 0.0)]
+
+    def plotter(**kw):
+        pl = pv.Plotter(window_size=(640, 480), **kw)
+        pl.add_mesh(mesh, color="lightsteelblue", smooth_shading=True, opacity=0.85)
+        pl.add_mesh(bones, color="black", line_width=5)
+        pl.add_mesh(ball, color="crimson")
+        pl.add_axes()
+        pl.camera_position = [(0.5, 0.5, 16.0), (0.5, 0.5, 0.0), (0.0, 1.0, 0.0)]
+        return pl
+
     backend = render.jupyter_backend()
     status(r)
 
@@ -197,23 +204,42 @@ def tube_app(vtk: bool | None = None):
 
         def redraw(*_):
             update()
+            # A fresh off-screen plotter per picture, closed at once: no render window outlives the draw.
+            pl = plotter(off_screen=True)
+            try:
+                img = pl.screenshot(return_img=True)
+            finally:
+                pl.close()
             with out:
                 out.clear_output(wait=True)
-                display(Image.fromarray(pl.screenshot(return_img=True)))
+                display(Image.fromarray(img))
 
         for w in (*sl.values(), pole):
             w.observe(redraw, names="value")
         redraw()
         return W.VBox([W.HBox(list(sl.values())), pole, info, out])
 
+    pl = plotter()
     view = pl.show(jupyter_backend=backend, return_viewer=True)
+    busy = threading.Lock()
+    pending = [False]
 
     def redraw(*_):
-        update()
-        pl.render()
-        viewer = getattr(view, "viewer", None)
-        if viewer is not None and hasattr(viewer, "update"):
-            viewer.update()
+        # Never run two updates at once: pyvista makes the kernel's event loop re-entrant (nest_asyncio) for
+        # the trame server, so a request arriving during an update is coalesced into one more afterwards.
+        pending[0] = True
+        if not busy.acquire(blocking=False):
+            return
+        try:
+            while pending[0]:
+                pending[0] = False
+                update()
+                pl.render()
+                viewer = getattr(view, "viewer", None)
+                if viewer is not None and hasattr(viewer, "update"):
+                    viewer.update()
+        finally:
+            busy.release()
 
     for w in (*sl.values(), pole):
         w.observe(redraw, names="value")
