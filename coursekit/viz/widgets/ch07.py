@@ -120,9 +120,8 @@ def tube_app(vtk: bool | None = None):
     """A 3D two-bone leg on chapter 06's skinned tube: move the target (and pick the pole) with sliders;
     the geometric IK poses the two bones and linear blend skinning deforms the mesh.
 
-    Drawn with pyvista where VTK renders here (interactive trame view in a live JupyterLab, updated in
-    place; a PNG per change elsewhere), else with matplotlib 3D after a one-line notice. ``vtk=False``
-    forces matplotlib.
+    Drawn with pyvista off screen where VTK renders here (one PNG per change), else with matplotlib 3D
+    after a one-line notice. ``vtk=False`` forces matplotlib.
     """
     import threading
 
@@ -186,7 +185,6 @@ def tube_app(vtk: bool | None = None):
         pl.camera_position = [(0.5, 0.5, 16.0), (0.5, 0.5, 0.0), (0.0, 1.0, 0.0)]
         return pl
 
-    backend = render.jupyter_backend()
     status(r)
 
     def update():
@@ -196,37 +194,17 @@ def tube_app(vtk: bool | None = None):
         ball.points = ball_rest + np.asarray(target())
         status(r2)
 
-    if backend == "static":
-        from IPython.display import display
-        from PIL import Image
+    from IPython.display import display
+    from PIL import Image
 
-        out = W.Output()
-
-        def redraw(*_):
-            update()
-            # A fresh off-screen plotter per picture, closed at once: no render window outlives the draw.
-            pl = plotter(off_screen=True)
-            try:
-                img = pl.screenshot(return_img=True)
-            finally:
-                pl.close()
-            with out:
-                out.clear_output(wait=True)
-                display(Image.fromarray(img))
-
-        for w in (*sl.values(), pole):
-            w.observe(redraw, names="value")
-        redraw()
-        return W.VBox([W.HBox(list(sl.values())), pole, info, out])
-
-    pl = plotter()
-    view = pl.show(jupyter_backend=backend, return_viewer=True)
+    out = W.Output()
     busy = threading.Lock()
     pending = [False]
 
     def redraw(*_):
-        # Never run two updates at once: pyvista makes the kernel's event loop re-entrant (nest_asyncio) for
-        # the trame server, so a request arriving during an update is coalesced into one more afterwards.
+        # One PNG per change from a fresh off-screen plotter, closed at once: no render window or trame
+        # server outlives the draw (a live trame view here showed black or garbled frames after updates
+        # in headless chromium, and once lost the kernel). Overlapping requests are coalesced.
         pending[0] = True
         if not busy.acquire(blocking=False):
             return
@@ -234,13 +212,18 @@ def tube_app(vtk: bool | None = None):
             while pending[0]:
                 pending[0] = False
                 update()
-                pl.render()
-                viewer = getattr(view, "viewer", None)
-                if viewer is not None and hasattr(viewer, "update"):
-                    viewer.update()
+                pl = plotter(off_screen=True)
+                try:
+                    img = pl.screenshot(return_img=True)
+                finally:
+                    pl.close()
+                with out:
+                    out.clear_output(wait=True)
+                    display(Image.fromarray(img))
         finally:
             busy.release()
 
     for w in (*sl.values(), pole):
         w.observe(redraw, names="value")
-    return W.VBox([W.HBox(list(sl.values())), pole, info, view])
+    redraw()
+    return W.VBox([W.HBox(list(sl.values())), pole, info, out])
