@@ -369,7 +369,10 @@ class SkinnedScene:
         if c is not None:
             self.mesh.point_data["weight"] = c
             self.mesh_actor = self.plotter.add_mesh(self.mesh, scalars="weight", cmap=_CMAP, clim=[0, 1],
-                                  scalar_bar_args={"title": f"weight of {self._joint_name()}"})
+                                  scalar_bar_args={"title": f"weight of\n{self._joint_name()}", "n_labels": 3, "fmt": "%.1f",
+                                                   "vertical": True, "position_x": 0.8, "position_y": 0.15,
+                                                   "height": 0.7, "width": 0.06, "title_font_size": 12,
+                                                   "label_font_size": 11})
         else:
             self.mesh_actor = self.plotter.add_mesh(self.mesh, color="#9ecae1")
         self.mesh_actor.prop.opacity = 0.45 if self.xray else 1.0
@@ -481,7 +484,7 @@ class SkinnedScene:
                 self.mesh.point_data.active_scalars_name = "weight"
                 self.mesh.Modified()
                 for bar in getattr(self.plotter, "scalar_bars", {}).values():
-                    bar.SetTitle(f"weight of {self._joint_name()}")
+                    bar.SetTitle(f"weight of\n{self._joint_name()}")
             if render_now:
                 self.plotter.render()
         else:
