@@ -18,7 +18,8 @@ import os
 import re
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
+import functools
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import nbformat
@@ -92,8 +93,10 @@ def main(argv: list[str] | None = None) -> int:
         print("execute_notebooks: no notebooks found")
         return 0
     failed = 0
-    with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        for path, seconds, error in pool.map(lambda p: execute(p, args.timeout), paths):
+    # One process per notebook client: two nbclient clients in threads of one process share zmq and
+    # asyncio state, and now and then one of them never sees its cell's reply (a silent 300 s stall).
+    with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+        for path, seconds, error in pool.map(functools.partial(execute, timeout=args.timeout), paths):
             status = f"FAILED {error}" if error else "ok"
             print(f"{seconds:6.1f} s  {path}  {status}", flush=True)
             failed += bool(error)

@@ -19,11 +19,11 @@ import math
 import numpy as np
 
 from ..errors import IKError
-from .result import check_vector
+from .result import StopRule, check_vector
 
 __all__ = ["ccd_sweep"]
 
-_atan2, _cos, _sin, _sqrt, _inf = math.atan2, math.cos, math.sin, math.sqrt, math.inf
+_atan2, _cos, _sin, _sqrt = math.atan2, math.cos, math.sin, math.sqrt
 
 
 def ccd_sweep(lengths, angles, target, limits=None) -> np.ndarray:
@@ -55,9 +55,7 @@ def ccd_sweep(lengths, angles, target, limits=None) -> np.ndarray:
 def planar_ccd(L, lim, tx, ty, q, tol, max_iter, record, force=0):
     """Plain-Python CCD on a planar chain: (q, converged, iterations, error, reason, history, errors)."""
     n = len(L)
-    hist = [] if record else None
-    errs = [] if record else None
-    check_at, check_err, best = 25, _inf, _inf
+    stop = StopRule(tol, max_iter, record, "sweeps", "a joint limit or an unreachable target")
     it = 0
     while True:
         x = y = a = 0.0
@@ -70,21 +68,14 @@ def planar_ccd(L, lim, tx, ty, q, tol, max_iter, record, force=0):
             xs.append(x)
             ys.append(y)
         err = _sqrt((tx - x) ** 2 + (ty - y) ** 2)
-        if record:
-            hist.append(list(q))
-            errs.append(err)
-        if force and it >= force:
-            return q, err <= tol, it, err, "one sweep", hist, errs
-        if not force:
-            if err <= tol:
-                return q, True, it, err, "converged", hist, errs
-            if it >= max_iter:
-                return q, False, it, err, f"max_iter: {max_iter} sweeps left the error at {err:.3g} > tol {tol:g}", hist, errs
-            if it == check_at:
-                if err > 0.999 * check_err:
-                    return q, False, it, err, f"stalled: the error stays at {err:.3g} (a joint limit or an unreachable target)", hist, errs
-                check_at += 25
-                check_err = err
+        if force:
+            stop.record(q, err)
+            if it >= force:
+                return q, err <= tol, it, err, "one sweep", stop.hist, stop.errs
+        else:
+            verdict = stop(q, it, err)
+            if verdict is not None:
+                return q, verdict[0], it, err, verdict[1], stop.hist, stop.errs
         it += 1
         for i in range(n - 1, -1, -1):
             px = xs[i]
@@ -119,27 +110,14 @@ def general_ccd(chain, p_t, q, tol, max_iter, record):
     """CCD on any revolute chain with ``frames()`` (position targets)."""
     q = np.array(q, dtype=np.float64)
     lim = chain.limits
-    hist = [] if record else None
-    errs = [] if record else None
-    check_at, check_err, best = 25, _inf, _inf
+    stop = StopRule(tol, max_iter, record, "sweeps", "a joint limit or an unreachable target")
     it = 0
     while True:
         p, z, _ = chain.frames(q)
         err = float(np.linalg.norm(p_t - p[-1]))
-        if record:
-            hist.append(q.copy())
-            errs.append(err)
-        if err <= tol:
-            return q, True, it, err, "converged", hist, errs
-        if it >= max_iter:
-            return q, False, it, err, f"max_iter: {max_iter} sweeps left the error at {err:.3g} > tol {tol:g}", hist, errs
-        if err < best:
-            best = err
-        if it == check_at:
-            if best > 0.999 * check_err:
-                return q, False, it, err, f"stalled: the error stays at {err:.3g} (a joint limit or an unreachable target)", hist, errs
-            check_at += 25
-            check_err = best
+        verdict = stop(q, it, err)
+        if verdict is not None:
+            return q, verdict[0], it, err, verdict[1], stop.hist, stop.errs
         it += 1
         for i in range(chain.n - 1, -1, -1):
             if i < chain.n - 1:

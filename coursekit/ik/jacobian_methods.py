@@ -33,6 +33,8 @@ import math
 
 import numpy as np
 
+from .result import StopRule
+
 __all__ = [
     "transpose_step",
     "pinv_step",
@@ -134,9 +136,7 @@ def planar_jacobian_solve(L, lim, tx, ty, q, method, tol, max_iter, max_step, re
     history, errors). ``L`` tuple of lengths, ``lim`` tuple of (min, max) or None, ``q`` list (modified)."""
     n = len(L)
     rng_n = range(n)
-    hist = [] if record else None
-    errs = [] if record else None
-    check_at, check_err, best = 25, _inf, _inf
+    stop = StopRule(tol, max_iter, record)
     pg = ds = None
     err = _inf
     it = 0
@@ -153,20 +153,9 @@ def planar_jacobian_solve(L, lim, tx, ty, q, method, tol, max_iter, max_step, re
         ex = tx - x
         ey = ty - y
         err = _sqrt(ex * ex + ey * ey)
-        if record:
-            hist.append(list(q))
-            errs.append(err)
-        if err <= tol:
-            return q, True, it, err, "converged", hist, errs
-        if it >= max_iter:
-            return q, False, it, err, f"max_iter: {max_iter} iterations left the error at {err:.3g} > tol {tol:g}", hist, errs
-        if err < best:
-            best = err
-        if it == check_at:
-            if best > 0.999 * check_err:
-                return q, False, it, err, f"stalled: the error stays at {err:.3g} (a local minimum, a joint limit or a singularity)", hist, errs
-            check_at += 25
-            check_err = best
+        verdict = stop(q, it, err)
+        if verdict is not None:
+            return q, verdict[0], it, err, verdict[1], stop.hist, stop.errs
         it += 1
         jx = [ys[i] - y for i in rng_n]
         jy = [x - xs[i] for i in rng_n]
@@ -265,9 +254,7 @@ def general_jacobian_solve(chain, p_t, R_t, method, q, tol, max_iter, max_step, 
     rows = [0, 1] if planar else [0, 1, 2]
     if R_t is not None:
         rows = rows + ([5] if planar else [3, 4, 5])
-    hist = [] if record else None
-    errs = [] if record else None
-    check_at, check_err, best = 25, _inf, _inf
+    stop = StopRule(tol, max_iter, record)
     lim = chain.limits
     prev = None
     it = 0
@@ -279,20 +266,9 @@ def general_jacobian_solve(chain, p_t, R_t, method, q, tol, max_iter, max_step, 
             e6[3:] = orientation_weight * rotation_error(R_t, R)
         e = e6[rows]
         err = float(np.linalg.norm(e))
-        if record:
-            hist.append(q.copy())
-            errs.append(err)
-        if err <= tol:
-            return q, True, it, err, "converged", hist, errs
-        if it >= max_iter:
-            return q, False, it, err, f"max_iter: {max_iter} iterations left the error at {err:.3g} > tol {tol:g}", hist, errs
-        if err < best:
-            best = err
-        if it == check_at:
-            if best > 0.999 * check_err:
-                return q, False, it, err, f"stalled: the error stays at {err:.3g} (a local minimum, a joint limit or a singularity)", hist, errs
-            check_at += 25
-            check_err = best
+        verdict = stop(q, it, err)
+        if verdict is not None:
+            return q, verdict[0], it, err, verdict[1], stop.hist, stop.errs
         it += 1
         J6 = np.vstack([np.cross(z, p[-1] - p[:-1]).T, orientation_weight * z.T])
         J = J6[rows]

@@ -111,3 +111,48 @@ def check_limits(limits, n: int) -> np.ndarray | None:
         )
     lim.setflags(write=False)
     return lim
+
+
+class StopRule:
+    """When an iterative solver stops, shared by CCD and the Jacobian methods.
+
+    Each iteration reports its error; the rule answers ``None`` (go on) or ``(converged, reason)``:
+    within ``tol``; ``max_iter`` reached; or stalled, when the best error has improved by less than
+    0.1 % over the last 25 iterations (a local minimum, a joint limit, an unreachable target), so a
+    hopeless solve ends early with an honest reason instead of spinning to ``max_iter``.
+    With ``record=True`` it also keeps the angles and error of every iteration (``hist``, ``errs``).
+    """
+
+    __slots__ = ("tol", "max_iter", "unit", "stall_hint", "hist", "errs", "check_at", "check_err", "best")
+
+    def __init__(self, tol: float, max_iter: int, record: bool, unit: str = "iterations",
+                 stall_hint: str = "a local minimum, a joint limit or a singularity"):
+        self.tol = tol
+        self.max_iter = max_iter
+        self.unit = unit
+        self.stall_hint = stall_hint
+        self.hist = [] if record else None
+        self.errs = [] if record else None
+        self.check_at = 25
+        self.check_err = self.best = math.inf
+
+    def record(self, q, err: float) -> None:
+        """Keep iteration's angles and error when recording."""
+        if self.hist is not None:
+            self.hist.append(list(q) if isinstance(q, list) else q.copy())
+            self.errs.append(err)
+
+    def __call__(self, q, it: int, err: float):
+        self.record(q, err)
+        if err <= self.tol:
+            return True, "converged"
+        if it >= self.max_iter:
+            return False, f"max_iter: {self.max_iter} {self.unit} left the error at {err:.3g} > tol {self.tol:g}"
+        if err < self.best:
+            self.best = err
+        if it == self.check_at:
+            if self.best > 0.999 * self.check_err:
+                return False, f"stalled: the error stays at {err:.3g} ({self.stall_hint})"
+            self.check_at += 25
+            self.check_err = self.best
+        return None
