@@ -33,6 +33,7 @@ import json
 import os
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -44,6 +45,8 @@ __all__ = [
     "pyvista",
     "jupyter_backend",
     "notice",
+    "RENDER_LOCK",
+    "offscreen_image",
 ]
 
 DEFAULT_WINDOWS = ("vtkEGLRenderWindow", "vtkOSOpenGLRenderWindow")
@@ -390,3 +393,16 @@ def notice(msg: str | None = None) -> None:
         msg = (f"Note: 3D views are drawn with matplotlib because VTK cannot render off screen here "
                f"({reason.split('; ')[0]}); `python -m coursekit doctor` tells more.")
     print(" ".join(str(msg).split()), flush=True)
+
+
+# Widget callbacks can run on more than one thread; two threads touching one OpenGL context at once
+# corrupt it (black frames, "Error setting 'colorTCoord' in shader VAO"), so every change to a scene
+# that is rendered off screen, and every render, holds this lock.
+RENDER_LOCK = threading.RLock()
+
+
+def offscreen_image(plotter):
+    """Render a pyvista plotter off screen and return the frame, ``(h, w, 3) uint8``, one render at a time."""
+    with RENDER_LOCK:
+        plotter.render()
+        return plotter.screenshot(return_img=True)

@@ -470,23 +470,8 @@ class SkinnedScene:
         pts = np.concatenate(positions)
         jp, _ = skeleton_segments(self.asset, K)
         if self.backend == "pyvista":
-            # in place: the actor and its mapper stay; VTK only needs to hear that the points changed
-            for poly, p in ((self.mesh, pts), (self.joints_poly, jp), (self.bones_poly, jp)):
-                poly.points[:] = p
-                poly.GetPoints().Modified()
-                poly.Modified()
-            normals = self.mesh.point_data["Normals"]
-            normals[:] = np.concatenate(frame[2])
-            self.mesh.GetPointData().GetNormals().Modified()
-            if joint_changed and self.joint is not None and "weight" in self.mesh.point_data:
-                # a new array under the same name: the mapper finds it by name, the actor stays
-                self.mesh.point_data.set_array(_colors(self.asset, self.joint, self.method), "weight")
-                self.mesh.point_data.active_scalars_name = "weight"
-                self.mesh.Modified()
-                for bar in getattr(self.plotter, "scalar_bars", {}).values():
-                    bar.SetTitle(f"weight of\n{self._joint_name()}")
-            if render_now:
-                self.plotter.render()
+            with render.RENDER_LOCK:
+                self._update_pyvista(pts, jp, frame, joint_changed, render_now)
         else:
             self.poly.set_verts(self._q(pts)[self._faces_mpl])
             if joint_changed:
@@ -504,6 +489,25 @@ class SkinnedScene:
         t2 = _time.perf_counter()
         self.timings = {"skin": t1 - t0, "draw": t2 - t1}
         return self.timings
+
+    def _update_pyvista(self, pts, jp, frame, joint_changed, render_now):
+        # in place: the actor and its mapper stay; VTK only needs to hear that the points changed
+        for poly, p in ((self.mesh, pts), (self.joints_poly, jp), (self.bones_poly, jp)):
+            poly.points[:] = p
+            poly.GetPoints().Modified()
+            poly.Modified()
+        normals = self.mesh.point_data["Normals"]
+        normals[:] = np.concatenate(frame[2])
+        self.mesh.GetPointData().GetNormals().Modified()
+        if joint_changed and self.joint is not None and "weight" in self.mesh.point_data:
+            # a new array under the same name: the mapper finds it by name, the actor stays
+            self.mesh.point_data.set_array(_colors(self.asset, self.joint, self.method), "weight")
+            self.mesh.point_data.active_scalars_name = "weight"
+            self.mesh.Modified()
+            for bar in getattr(self.plotter, "scalar_bars", {}).values():
+                bar.SetTitle(f"weight of\n{self._joint_name()}")
+        if render_now:
+            self.plotter.render()
 
     def show(self, **kwargs):
         """Display the scene: the pyvista plotter (static PNG in CI, trame in JupyterLab) or the figure."""
@@ -539,8 +543,7 @@ class SkinnedScene:
     def screenshot(self) -> np.ndarray:
         """The current frame as an RGB image ``(h, w, 3)`` uint8."""
         if self.backend == "pyvista":
-            self.plotter.render()
-            return self.plotter.screenshot(return_img=True)
+            return render.offscreen_image(self.plotter)
         self.figure.canvas.draw()
         return np.asarray(self.figure.canvas.buffer_rgba())[..., :3].copy()
 

@@ -104,11 +104,13 @@ class CandyApp:
     def _draw(self, motion: str, degrees: float) -> bytes:
         L, Dq, F = D._skinned(self.asset, degrees, motion)
         if self.backend == "pyvista":
-            for mesh, X in zip(self._meshes, (L, Dq)):
-                mesh.points[:] = X
-                mesh.Modified()  # VTK re-reads the points only when told they changed
-            self._pl.render()
-            img = self._pl.screenshot(return_img=True)
+            from .. import render
+
+            with render.RENDER_LOCK:
+                for mesh, X in zip(self._meshes, (L, Dq)):
+                    mesh.points[:] = X
+                    mesh.Modified()  # VTK re-reads the points only when told they changed
+                img = render.offscreen_image(self._pl)
             from PIL import Image
 
             buf = io.BytesIO()
