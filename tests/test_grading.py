@@ -154,7 +154,7 @@ def test_check_all_passed_mentions_hidden_cases(toy, capsys):
 def test_check_failure_shows_input_expected_actual_hint(toy, capsys):
     check("99.add", lambda a, b: np.asarray(a, dtype=float) - b)
     out = capsys.readouterr().out
-    assert "[FAIL] two numbers" in out and "input: 1.0, 2.0" in out
+    assert "[FAIL] two numbers" in out and "input: a=1.0, b=2.0" in out  # named after the parameters
     assert "expected 3.0, got -1.0" in out and "hint: numpy adds arrays entry by entry" in out
     assert "largest difference" in out and "Traceback" not in out
 

@@ -7,6 +7,8 @@ lines of the report. The grader runs the same cases plus hidden ones, elsewhere.
 
 from __future__ import annotations
 
+import inspect
+
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -103,8 +105,15 @@ def _points(p: float) -> str:
     return f"{int(p)} point{'s' if p != 1 else ''}" if p.is_integer() else f"{p:g} points"
 
 
-def _inputs(case) -> str:
-    parts = [summarize(a, 70) for a in case.args]
+def _inputs(case, func=None) -> str:
+    # name each argument after the student's own parameter (K=..., B=...): which array went where is
+    # often the whole point of a task
+    try:
+        params = [p.name for p in inspect.signature(func).parameters.values()
+                  if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+    except (TypeError, ValueError):
+        params = []
+    parts = [f"{params[i]}={summarize(a, 70)}" if i < len(params) else summarize(a, 70) for i, a in enumerate(case.args)]
     parts += [f"{k}={summarize(v, 70)}" for k, v in case.kwargs.items()]
     text = ", ".join(parts)
     return text if len(text) <= 240 else text[:237] + "..."
@@ -150,20 +159,20 @@ def check_report(task_id: str, func: Callable) -> CheckReport:
             outcome = Outcome("forbidden", message=sorted(hits())[0])
         if outcome.kind == "not_implemented" and not (isinstance(case.expected, Raises) and case.expected.name == "NotImplementedError"):
             not_implemented += 1
-            report.cases.append(CaseReport(label, "not_attempted", "raises NotImplementedError", hint, _inputs(case)))
+            report.cases.append(CaseReport(label, "not_attempted", "raises NotImplementedError", hint, _inputs(case, func)))
             continue
         if outcome.kind == "interrupted":
             report.cases.append(CaseReport(label, "interrupted", "interrupted by the user; the remaining cases were not run"))
             break
         if outcome.kind == "forbidden":
-            report.cases.append(CaseReport(label, "error", f"calls {outcome.message}, coursekit's own solution; the grader gives 0 points for that", "", _inputs(case)))
+            report.cases.append(CaseReport(label, "error", f"calls {outcome.message}, coursekit's own solution; the grader gives 0 points for that", "", _inputs(case, func)))
             continue
         problem = judge(case, outcome, task)
         if problem is None:
             report.cases.append(CaseReport(label, "passed"))
         else:
             status = "error" if outcome.kind == "error" and not isinstance(case.expected, Raises) else "failed"
-            report.cases.append(CaseReport(label, status, problem, hint, _inputs(case)))
+            report.cases.append(CaseReport(label, status, problem, hint, _inputs(case, func)))
             if status == "error" and {"MemoryError", "RecursionError"} & set(outcome.exc_types):
                 # a memory or recursion bomb: running it on every case only makes the student wait
                 report.cases.append(CaseReport("(the remaining cases were skipped)", "skipped"))

@@ -221,7 +221,7 @@ def _compare_numeric(expected: Any, actual: Any, atol: float, rtol: float, where
         idx = np.unravel_index(int(np.argmax(masked)), e.shape)
         largest = f"{float(diff[idx]):.3g}"
     count = int(np.count_nonzero(bad))
-    tol = "exactly" if integer else f"within atol={atol:g}, rtol={rtol:g}"
+    tol = "exactly" if integer else f"by more than atol={atol:g} + rtol={rtol:g} x |expected|"
     raise Mismatch(
         f"{where}: {count} of {e.size} entries differ ({tol}); largest difference {largest} at {_index(idx)}: "
         f"expected {summarize(e[idx])}, got {summarize(a[idx])}"

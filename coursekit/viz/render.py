@@ -47,6 +47,7 @@ __all__ = [
     "notice",
     "RENDER_LOCK",
     "offscreen_image",
+    "gl_call",
 ]
 
 DEFAULT_WINDOWS = ("vtkEGLRenderWindow", "vtkOSOpenGLRenderWindow")
@@ -395,14 +396,32 @@ def notice(msg: str | None = None) -> None:
     print(" ".join(str(msg).split()), flush=True)
 
 
-# Widget callbacks can run on more than one thread; two threads touching one OpenGL context at once
-# corrupt it (black frames, "Error setting 'colorTCoord' in shader VAO"), so every change to a scene
-# that is rendered off screen, and every render, holds this lock.
+# Widget callbacks can run on another thread than the cell that built a scene. An OpenGL context
+# belongs to the thread it is current on: rendering one plotter from two threads (two quick slider
+# moves) corrupts it (black frames, "Error setting 'colorTCoord' in shader VAO"). So every render of
+# a long-lived off-screen plotter runs on one thread that owns all their contexts (`gl_call`), and
+# every change to such a scene holds RENDER_LOCK, so no render sees half-updated points.
 RENDER_LOCK = threading.RLock()
+_GL_THREAD: dict = {}
+
+
+def gl_call(fn, *args, **kwargs):
+    """Call ``fn(*args, **kwargs)`` on coursekit's OpenGL thread and return its result."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    pool = _GL_THREAD.get("pool")
+    if pool is None:
+        pool = _GL_THREAD.setdefault("pool", ThreadPoolExecutor(max_workers=1, thread_name_prefix="coursekit-gl"))
+    if threading.current_thread().name.startswith("coursekit-gl"):
+        return fn(*args, **kwargs)
+    return pool.submit(fn, *args, **kwargs).result()
+
+
+def _render_and_grab(plotter):
+    plotter.render()
+    return plotter.screenshot(return_img=True)
 
 
 def offscreen_image(plotter):
-    """Render a pyvista plotter off screen and return the frame, ``(h, w, 3) uint8``, one render at a time."""
-    with RENDER_LOCK:
-        plotter.render()
-        return plotter.screenshot(return_img=True)
+    """Render a pyvista plotter off screen on the OpenGL thread; the frame as ``(h, w, 3) uint8``."""
+    return gl_call(_render_and_grab, plotter)

@@ -507,7 +507,7 @@ class SkinnedScene:
             for bar in getattr(self.plotter, "scalar_bars", {}).values():
                 bar.SetTitle(f"weight of\n{self._joint_name()}")
         if render_now:
-            self.plotter.render()
+            render.gl_call(self.plotter.render)
 
     def show(self, **kwargs):
         """Display the scene: the pyvista plotter (static PNG in CI, trame in JupyterLab) or the figure."""

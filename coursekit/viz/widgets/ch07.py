@@ -88,8 +88,9 @@ def path_app(word="hello", lengths=(1.0, 0.8, 0.6), points=1210, method="dls"):
     chain = PlanarChain(lengths)
     path = word_path(word, points=points, origin=(-1.1, 0.9), size=0.5)
     state = {"trace": trace_path(chain, path, method=method)}
-    play = W.Play(value=points - 1, min=0, max=points - 1, step=10, interval=60, description="play")
-    frame = W.IntSlider(value=points - 1, min=0, max=points - 1, description="point")
+    # 1-based like the figure's title ("point 1 of 1210"); starts at the first point so Play writes the word
+    play = W.Play(value=1, min=1, max=points, step=10, interval=60, description="play")
+    frame = W.IntSlider(value=1, min=1, max=points, description="point")
     W.jslink((play, "value"), (frame, "value"))
     solver = W.Dropdown(options=list(METHODS), value=method, description="solver")
     info = W.HTML()
@@ -105,7 +106,7 @@ def path_app(word="hello", lengths=(1.0, 0.8, 0.6), points=1210, method="dls"):
     def redraw(*_):
         def draw():
             fig, ax = plt.subplots(figsize=(7, 4.5))
-            vik.plot_path_trace(chain, path, state["trace"], frame=frame.value, ax=ax)
+            vik.plot_path_trace(chain, path, state["trace"], frame=frame.value - 1, ax=ax)
             return fig
 
         _show(out, draw)
