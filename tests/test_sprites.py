@@ -216,28 +216,27 @@ def test_sheet_catalog_matches_the_manifest(shared_data):
 
     from coursekit.data.sheets import GBOT, SHEETS as CATALOG
 
+    from coursekit.data.registry import _entry
+
     manifest = {e["file"]: e for e in json.loads((shared_data / "MANIFEST.json").read_text())}
     for entry in [*CATALOG.values(), GBOT["scene"], GBOT["atlas"]]:
         m = manifest[entry["file"]]
-        assert entry["sha256"] == m["sha256"] and entry["url"] == m["pinned_url"]
+        pinned = _entry(entry["file"])  # what a download would use
+        assert pinned["sha256"] == m["sha256"] and pinned["pinned_url"] == m["pinned_url"]
     for entry in CATALOG.values():
         assert entry["attribution"] == manifest[entry["file"]]["attribution"]
 
 
-def test_private_resolver_reads_the_env_folder_and_fails_clearly(shared_data, monkeypatch, tmp_path):
-    from coursekit.data import registry, sheets
+def test_sheets_resolve_through_the_registry_and_fail_clearly(shared_data, monkeypatch, tmp_path):
+    from coursekit.data import sheets
     from coursekit.errors import DataError
 
-    monkeypatch.delattr(registry, "fetch", raising=False)
     monkeypatch.setenv("COURSEKIT_DATA_DIR", str(shared_data))
     e = sheets.SHEETS["bub"]
-    assert sheets._fetch(e["file"], e["url"], e["sha256"]) == shared_data / e["file"]
-    # nothing local and an unreachable address: a DataError that says what to do
-    monkeypatch.setenv("COURSEKIT_DATA_DIR", str(tmp_path))
-    monkeypatch.setattr(sheets, "__file__", str(tmp_path / "a" / "b" / "c" / "sheets.py"))
-    monkeypatch.setattr("pooch.os_cache", lambda name: tmp_path / "cache")
-    with pytest.raises(DataError, match="COURSEKIT_DATA_DIR"):
-        sheets._fetch("sprites/none.png", "http://127.0.0.1:9/none.png", "0" * 64)
+    assert sheets._fetch(e["file"]) == shared_data / e["file"]
+    # a file the course does not know: a DataError that says so
+    with pytest.raises(DataError, match="not a course data file"):
+        sheets._fetch("sprites/none.png")
     with pytest.raises(DataError, match="no sheet 'nope'"):
         sheets.load_sheet("nope")
 

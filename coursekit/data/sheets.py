@@ -18,7 +18,6 @@ sha256. Every loaded asset carries its attribution; show it with the figure.
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -336,105 +335,59 @@ def puppet(interpolation: str = "catmull-rom") -> CutoutRig:
 # Real sheets: COURSEKIT_DATA_DIR first, else a pinned, verified download
 # --------------------------------------------------------------------------------------------------
 
-_RAW = "https://raw.githubusercontent.com/"
 
 SHEETS = {
     "kenney_adventurer": dict(
         file="sprites/kenney_maleAdventurer/character_maleAdventurer_sheet.png", columns=9, rows=5, cell=(96, 128),
         sequences={"walk": list(range(36, 44)), "idle": [0]},
         attribution="Kenney, Toon Characters 1 (male adventurer)", license="CC0-1.0",
-        url=_RAW + "padraik/JamSepticEye/8e4446e7063387617f507bb705635e78b92024ce/assets/character_maleAdventurer_sheet.png",
-        sha256="e269b92d84dc6fc49f7752ed8b2ae976ad286473cbe26bc398c8ae3bde14933a",
     ),
     "gabe": dict(
         file="sprites/bevy_generic_rpg/gabe-idle-run.png", columns=7, rows=1, cell=(24, 24),
         sequences={"idle": [0], "run": [1, 2, 3, 4, 5, 6]},
         attribution="Generic RPG Pack by Bakudas and Gabe Fern", license="CC0-1.0",
-        url=_RAW + "bevyengine/bevy/4805ca792c3e94eef07afd6fa9a2712f388c9a67/assets/textures/rpg/chars/gabe/gabe-idle-run.png",
-        sha256="48b8ac17973c0b6867c62747bd5c9d36a4fa8430b229e4c997ac7601ba9b2ce8",
     ),
     "mani": dict(
         file="sprites/bevy_generic_rpg/mani-idle-run.png", columns=7, rows=1, cell=(24, 24),
         sequences={"idle": [0], "run": [1, 2, 3, 4, 5, 6]},
         attribution="Generic RPG Pack by Bakudas and Gabe Fern", license="CC0-1.0",
-        url=_RAW + "bevyengine/bevy/4805ca792c3e94eef07afd6fa9a2712f388c9a67/assets/textures/rpg/chars/mani/mani-idle-run.png",
-        sha256="d13b06ba762fc73769d0ecaac8537b0d7ec4e139b543504c36b5449bdb7a3231",
     ),
     "lilwiz": dict(
         file="sprites/grafxkid/LilWiz_Running_32x32.png", columns=6, rows=1, cell=(32, 32),
         sequences={"run": list(range(6))}, attribution="GrafxKid", license="CC0-1.0",
-        url=_RAW + "Ark2000/world_of_alpheratz/4b10365f32eef30c693976e9db4ef9691fdc2b56/images/LilWiz_Running_%2832%20x%2032%29.png",
-        sha256="c7848f3b5f002e98a747029ec9d977344fda16aa72099bee66d35bd07f53b72a",
     ),
     "mochi": dict(
         file="sprites/grafxkid/Mochi_Running_32x32.png", columns=4, rows=1, cell=(32, 32),
         sequences={"run": list(range(4))}, attribution="GrafxKid", license="CC0-1.0",
-        url=_RAW + "Ark2000/world_of_alpheratz/4b10365f32eef30c693976e9db4ef9691fdc2b56/images/Mochi_Running%20%2832%20x%2032%29.png",
-        sha256="b226feb31f9fd365f73100355a59f4c5c9444bc11e5ed0a527c6c3ed5dc25590",
     ),
     "bub": dict(
         file="sprites/grafxkid/Bub_Running_16x16.png", columns=6, rows=1, cell=(16, 16),
         sequences={"run": list(range(6))}, attribution="GrafxKid", license="CC0-1.0",
-        url=_RAW + "Ark2000/world_of_alpheratz/4b10365f32eef30c693976e9db4ef9691fdc2b56/images/Bub_Running%20%2816%20x%2016%29.png",
-        sha256="70c103724b66aad18dc93c0fabea44cf3a02600142ce85ab9c7e15c769b44935",
     ),
     "explosion": dict(
         file="sprites/raylib_explosion/explosion.png", columns=5, rows=5, cell=None,  # 204.8 px cells
         sequences={"explode": list(range(25))}, attribution="Explosion flipbook by Unity Labs Paris", license="CC0-1.0",
-        url=_RAW + "raysan5/raylib/abe23bf82dcab18a618067843aed4eec2b24ba97/examples/textures/resources/explosion.png",
-        sha256="0933819727469f2436687fc636b1d0bfa4d13beacd945999617389c9adcbe64c",
     ),
 }
 
 GBOT = {
     "scene": dict(
         file="cutout/godot_skeleton2d_gBot/player.tscn",
-        url=_RAW + "godotengine/godot-demo-projects/cae8dc567a56d3e7936f171bcb85f0ccb9634ad0/2d/skeleton/player/player.tscn",
-        sha256="efb5f6d1d532249396d98ce5c741aabb3a1f3830555954de719d5e57f999e388",
     ),
     "atlas": dict(
         file="cutout/godot_skeleton2d_gBot/gBot.png",
-        url=_RAW + "godotengine/godot-demo-projects/cae8dc567a56d3e7936f171bcb85f0ccb9634ad0/2d/skeleton/player/gBot.png",
-        sha256="cc5ae61db6aa896cbc65a4f6b8c0835aa43034ef5ebccba7643d59e8370b7a57",
     ),
     "attribution": "GBot character (c) circa 2020 Andreas Esau; rigging and animation (c) 2020 RustyStriker",
     "license": "MIT",
 }
 
 
-def _fetch(relpath: str, url: str, sha256: str) -> Path:
-    """Path of a data file: the shared registry's fetch when it exists, else a private resolver.
+def _fetch(relpath: str) -> Path:
+    """Path of a data file, by the course's data rules (:func:`coursekit.data.registry.fetch`):
+    ``$COURSEKIT_DATA_DIR`` first, else the pinned, sha256-verified download, cached."""
+    from . import registry
 
-    The private resolver follows the data rules: ``$COURSEKIT_DATA_DIR/relpath`` first; else the
-    course's ``../shared/data`` next to a source checkout; else a pooch download of the commit-pinned
-    ``url``, verified against ``sha256`` and cached.
-    """
-    try:
-        from . import registry
-
-        fetch = getattr(registry, "fetch", None)
-    except ImportError:  # pragma: no cover
-        fetch = None
-    if fetch is not None:
-        return Path(fetch(relpath))
-    env = os.environ.get("COURSEKIT_DATA_DIR")
-    if env:
-        p = Path(env) / relpath
-        if p.is_file():
-            return p
-    repo_data = Path(__file__).resolve().parents[3] / "shared" / "data" / relpath
-    if repo_data.is_file():
-        return repo_data
-    try:
-        import pooch
-
-        return Path(pooch.retrieve(url, known_hash=f"sha256:{sha256}", path=pooch.os_cache("coursekit"),
-                                   fname=relpath.replace("/", "__"), progressbar=False))
-    except Exception as e:
-        raise DataError(
-            f"{relpath}: not in COURSEKIT_DATA_DIR and the download from {url} failed ({type(e).__name__}: {e}); "
-            "set COURSEKIT_DATA_DIR to a folder laid out like shared/data, or go online"
-        ) from None
+    return Path(registry.fetch(relpath))
 
 
 def sheet_names() -> list[str]:
@@ -457,7 +410,7 @@ def load_sheet(name: str) -> SheetAsset:
     if name not in SHEETS:
         raise DataError(f"no sheet {name!r}; known sheets: {', '.join(SHEETS)}")
     e = SHEETS[name]
-    path = _fetch(e["file"], e["url"], e["sha256"])
+    path = _fetch(e["file"])
     img = np.asarray(Image.open(path).convert("RGBA"))
     sheet = SpriteSheet.from_image(img, e["columns"], e["rows"], cell_size=e["cell"], name=name)
     return SheetAsset(name, img, sheet, dict(e["sequences"]), e["attribution"], e["license"], str(path))
@@ -473,8 +426,8 @@ def load_gbot() -> tuple[GodotScene, np.ndarray, str]:
     """
     from PIL import Image
 
-    scene_path = _fetch(GBOT["scene"]["file"], GBOT["scene"]["url"], GBOT["scene"]["sha256"])
-    atlas_path = _fetch(GBOT["atlas"]["file"], GBOT["atlas"]["url"], GBOT["atlas"]["sha256"])
+    scene_path = _fetch(GBOT["scene"]["file"])
+    atlas_path = _fetch(GBOT["atlas"]["file"])
     scene = read_godot_scene(scene_path)
     atlas = np.asarray(Image.open(atlas_path).convert("RGBA"))
     return scene, atlas, f"gBot: {GBOT['attribution']} ({GBOT['license']})"
