@@ -130,7 +130,6 @@ def section_lbs(args, results: dict) -> None:
     rows = []
     for n in args.sizes:
         V, J, W, S = skinning_problem(n)
-        T = affine_T(S)
         fns = {
             "ck": lambda: ck.skinning.lbs(V, J, W, S, validate=False),
             "ck_checked": lambda: ck.skinning.lbs(V, J, W, S),

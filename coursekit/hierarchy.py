@@ -19,7 +19,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from .errors import HierarchyError, PoseError, QuaternionError, ShapeError
-from .transforms import quat_multiply, quat_normalize, quat_rotate, trs_to_matrix
+from .transforms import quat_multiply, quat_rotate, trs_to_matrix
 
 __all__ = [
     "Hierarchy",

@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from ..errors import IKError
+from .chain import planar_points
 from .result import StopRule, check_vector
 
 __all__ = ["ccd_sweep"]
@@ -58,15 +59,8 @@ def planar_ccd(L, lim, tx, ty, q, tol, max_iter, record, force=0):
     stop = StopRule(tol, max_iter, record, "sweeps", "a joint limit or an unreachable target")
     it = 0
     while True:
-        x = y = a = 0.0
-        xs = [0.0]
-        ys = [0.0]
-        for l, t in zip(L, q):
-            a += t
-            x += l * _cos(a)
-            y += l * _sin(a)
-            xs.append(x)
-            ys.append(y)
+        xs, ys = planar_points(L, q)
+        x, y = xs[-1], ys[-1]
         err = _sqrt((tx - x) ** 2 + (ty - y) ** 2)
         if force:
             stop.record(q, err)

@@ -43,6 +43,30 @@ def axis_angle_matrix(axis, angle: float) -> np.ndarray:
     )
 
 
+
+def planar_points(lengths, angles) -> tuple[list[float], list[float]]:
+    r"""Joint positions of a planar chain in plain Python floats: the solvers' per-iteration FK.
+
+    Link i points along the sum of the angles 0..i, :math:`p_{i+1} = p_i + l_i(\cos\textstyle\sum_{j\le i}\theta_j, \sin\sum_{j\le i}\theta_j)`,
+    from the base at the origin. On chains of a few links numpy's per-call cost is larger than the
+    arithmetic, so the iterative solvers use this instead of :meth:`PlanarChain.joint_positions`.
+
+    Returns
+    -------
+    xs, ys : list of float
+        n + 1 coordinates each, the base first and the end effector last.
+    """
+    x = y = a = 0.0
+    xs = [0.0]
+    ys = [0.0]
+    for l, t in zip(lengths, angles):
+        a += t
+        x += l * math.cos(a)
+        y += l * math.sin(a)
+        xs.append(x)
+        ys.append(y)
+    return xs, ys
+
 class PlanarChain:
     r"""A planar chain of revolute joints about z, its base at the origin.
 

@@ -30,6 +30,7 @@ import math
 import numpy as np
 
 from .ccd import hinge_angle
+from .chain import planar_points
 
 __all__: list[str] = []
 
@@ -45,15 +46,7 @@ def planar_fabrik(L, lim, tx, ty, q0, tol, max_iter, record, patience=4):
     """Plain-Python FABRIK on a planar chain: (q, converged, iterations, error, reason, history, errors, stalled)."""
     n = len(L)
     q = list(q0)
-    xs = [0.0]
-    ys = [0.0]
-    x = y = a = 0.0
-    for l, t in zip(L, q):
-        a += t
-        x += l * _cos(a)
-        y += l * _sin(a)
-        xs.append(x)
-        ys.append(y)
+    xs, ys = planar_points(L, q)
     hist = [] if record else None
     errs = [] if record else None
     prev_err = _inf

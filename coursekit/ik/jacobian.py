@@ -16,7 +16,6 @@ r"""The Jacobian of the end effector with respect to the joint angles, three way
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 

@@ -33,6 +33,7 @@ import math
 
 import numpy as np
 
+from .chain import planar_points
 from .result import StopRule
 
 __all__ = [
@@ -141,15 +142,8 @@ def planar_jacobian_solve(L, lim, tx, ty, q, method, tol, max_iter, max_step, re
     err = _inf
     it = 0
     while True:
-        x = y = a = 0.0
-        xs = [0.0]
-        ys = [0.0]
-        for l, t in zip(L, q):
-            a += t
-            x += l * _cos(a)
-            y += l * _sin(a)
-            xs.append(x)
-            ys.append(y)
+        xs, ys = planar_points(L, q)
+        x, y = xs[-1], ys[-1]
         ex = tx - x
         ey = ty - y
         err = _sqrt(ex * ex + ey * ey)

@@ -16,7 +16,7 @@ is one picture.
 from __future__ import annotations
 
 import io
-from typing import Mapping, Sequence
+from typing import Sequence
 
 import numpy as np
 from matplotlib.figure import Figure as _MplFigure

@@ -8,7 +8,7 @@ from functools import partial
 import numpy as np
 
 from ...data import arm, humanoid
-from ...hierarchy import Hierarchy, Pose, bind_pose_matrices, forward_kinematics
+from ...hierarchy import Hierarchy, Pose, forward_kinematics
 from ..task import Case, Task
 
 __all__ = ["TASKS", "skinning_from_delta"]
