@@ -381,13 +381,14 @@ def section_ladder(args, results: dict) -> None:
             V, J, W, q, t, S = _rigid_problem(n)
             J32 = J.astype(np.int32)  # as a loaded mesh keeps them (glTF: u8 or u16)
             skin_fn = ck.skinning.lbs if method == "lbs" else ck.skinning.dqs
-            opts = {"validate": False} if method == "lbs" else {}  # LBS per frame: influences checked on load
+            # LBS per frame: influences checked on load, one vertex buffer written every frame (as engines do)
+            opts = {"validate": False, "out": np.empty((n, 3))} if method == "lbs" else {}
             ref = skin_fn(V, J, W, S, compiled=False)
             fns = {"numpy": lambda: skin_fn(V, J, W, S, compiled=False, **opts)}
             if compiled.available():
                 fns["numba"] = lambda: skin_fn(V, J32, W, S, compiled=True, **opts)
                 scale = np.abs(ref).max()
-                assert np.allclose(fns["numba"](), ref, rtol=1e-12, atol=1e-12 * scale), "numba disagrees"
+                assert np.allclose(fns["numba"]().copy(), ref, rtol=1e-12, atol=1e-12 * scale), "numba disagrees"
             skinner = None
             if gpu_reason is None:
                 skinner = gpu.GPUSkinner(method, V, J, W, BONES)

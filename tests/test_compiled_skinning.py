@@ -69,6 +69,31 @@ def test_lbs_compiled_equals_numpy(rig):
     close(compiled.lbs_compiled(V, J.astype(np.int32), W, S, validate=False), ref)
     close(lbs(V, J, W, S, compiled=True), ref)
     close(ref, lbs_loop(V, J, W, S))  # and numpy against the slides' loop, independently written
+    # one vertex buffer written frame after frame, on both paths: the result is the buffer, overwritten
+    buffer = np.full((len(V), 3), np.nan)
+    assert compiled.lbs_compiled(V, J.astype(np.int32), W, S, out=buffer) is buffer
+    close(buffer, ref)
+    buffer[:] = np.nan
+    assert lbs(V, J, W, S, compiled=False, out=buffer) is buffer
+    close(buffer, ref)
+
+
+@pytest.mark.parametrize("compiled_path", [True, False])
+def test_a_bad_output_buffer_is_refused_naming_the_fix(compiled_path):
+    V = np.zeros((5, 3))
+    J = np.zeros((5, 1), dtype=int)
+    W = np.ones((5, 1))
+    S = np.eye(4)[None]
+    bad = {
+        "wrong shape": np.empty((4, 3)), "float32": np.empty((5, 3), np.float32), "not C-ordered": np.empty((3, 5)).T,
+        "a list": [[0.0] * 3] * 5, "read-only": np.empty((5, 3)),
+    }
+    bad["read-only"].flags.writeable = False
+    for name, out in {**bad, "the vertices": V}.items():
+        with pytest.raises(ShapeError, match="out:") as err:
+            lbs(V, J, W, S, compiled=compiled_path, out=out)
+        assert ("np.empty((5, 3))" in str(err.value)) or name == "the vertices", name
+        assert name != "the vertices" or "shares memory with vertices" in str(err.value)
 
 
 @SETTINGS

@@ -40,7 +40,7 @@ from numpy.typing import ArrayLike
 
 from ..errors import BackendError, DualQuaternionError, SkinError, WeightsError
 from ..transforms import RIGID_ATOL
-from .contract import check_influences, check_points, check_skin
+from .contract import check_influences, check_points, check_skin, output_buffer
 from .weights import WEIGHT_SUM_ATOL
 
 # numba is optional and slow to import (about a second): it is imported when a kernel is first needed,
@@ -126,13 +126,17 @@ def _lbs_kernel(
 ) -> tuple[int, int]:  # pragma: no cover - compiled
     """``out[v] = M_v (V[v], 1)`` with ``M_v = sum_i W[v, i] S12[J[v, i]]``.
 
-    Returns (indices out of range, vertices breaking the weight rules); the rules, checked only with
-    ``check``, are the contract's: every weight >= 0 (NaN fails) and the row sum within ``atol`` of 1.
+    Returns (indices out of range, vertices breaking the weight rules, vertices that may hold NaN or
+    infinity); the rules, checked only with ``check``, are the contract's: every weight >= 0 (NaN
+    fails) and the row sum within ``atol`` of 1. A vertex counts as non-finite when the sum of its
+    coordinates' magnitudes is not below infinity (NaN and infinity always; a sum that overflows
+    too, which the caller's exact check then clears).
     """
     n, k = J.shape
     j = S12.shape[0]
     bad = 0
     unfit = 0
+    nonfinite = 0
     for v in prange(n):
         m0 = m1 = m2 = m3 = m4 = m5 = m6 = m7 = m8 = m9 = m10 = m11 = 0.0
         total = 0.0
@@ -160,10 +164,11 @@ def _lbs_kernel(
         if check:
             unfit += int(negative > 0 or not abs(total - 1.0) <= atol)
         x, y, z = V[v, 0], V[v, 1], V[v, 2]
+        nonfinite += int(not abs(x) + abs(y) + abs(z) < np.inf)
         out[v, 0] = m0 * x + m1 * y + m2 * z + m3
         out[v, 1] = m4 * x + m5 * y + m6 * z + m7
         out[v, 2] = m8 * x + m9 * y + m10 * z + m11
-    return bad, unfit
+    return bad, unfit, nonfinite
 
 
 def _dqs_kernel(
@@ -268,14 +273,53 @@ def _kernel(name: str) -> Callable[..., Any]:
             settings.CACHE_DIR = kernel_cache_dir()
             try:
                 try:
-                    jit: Any = numba.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
-                    _compiled.update({k: jit(f) for k, f in kernels.items()})
+                    made = {k: _jit(f, cache=True) for k, f in kernels.items()}
                 except RuntimeError:  # "no locator available": no writable cache folder (a read-only sandbox)
-                    jit = numba.njit(parallel=True, nogil=True, error_model="numpy")
-                    _compiled.update({k: jit(f) for k, f in kernels.items()})
+                    made = {k: _jit(f, cache=False) for k, f in kernels.items()}
+                _compile_vectorized(made["lbs"], _lbs_signatures())
+                _compiled.update(made)
             finally:
                 settings.CACHE_DIR = old
         return _compiled[name]
+
+
+def _jit(kernel: Callable[..., Any], cache: bool) -> Any:
+    # fastmath "contract" only lets LLVM fuse a multiply and an add into one FMA (one rounding instead
+    # of two); no reassociation and no NaN assumptions, so the weight checks (``not w >= 0``) keep
+    # their meaning and the sums stay in the numpy path's order.
+    return numba.njit(parallel=True, cache=cache, nogil=True, error_model="numpy", fastmath={"contract"})(kernel)
+
+
+def _lbs_signatures() -> list[Any]:
+    """The LBS kernel's argument types as :func:`lbs_compiled` passes them: C-ordered arrays, int32 or int64 indices."""
+    t = numba.types
+    f2 = t.Array(t.float64, 2, "C")
+    return [(f2, t.Array(ix, 2, "C"), f2, f2, f2, t.boolean, t.float64) for ix in (t.int32, t.int64)]
+
+
+def _compile_vectorized(dispatcher: Any, signatures: list[Any]) -> None:
+    r"""Compile (or load from the cache) ``dispatcher`` for ``signatures`` with LLVM's SLP vectorizer on.
+
+    The LBS kernel's twelve accumulators :math:`m_c \mathrel{+}= w\,S_{n,c}` read twelve neighbouring
+    doubles of one matrix row: the superword-level-parallelism pass turns them into three 4-wide
+    vector loads and multiply-adds, about 1.4x fewer cycles a vertex than scalar code, and what brings
+    the kernel within 2x of the memory-bandwidth floor (``benchmarks/skinning.py --section ladder``).
+    numba turns SLP off by default since LLVM has miscompiled other code with it (numba PR 8852), so it
+    is switched on for this kernel alone: under numba's global compiler lock (no other function can
+    compile meanwhile and inherit the setting), and the tests hold this kernel equal to the numpy path.
+    Argument types other than ``signatures`` still compile on demand, without SLP.
+    """
+    from numba.core.compiler_lock import global_compiler_lock
+
+    settings: Any = numba.config
+    with global_compiler_lock:
+        old = settings.SLP_VECTORIZE
+        settings.SLP_VECTORIZE = 1
+        try:
+            for signature in signatures:
+                dispatcher.compile(signature)
+        finally:
+            settings.SLP_VECTORIZE = old
 
 
 def warm_up() -> dict[str, float]:
@@ -374,6 +418,7 @@ def lbs_compiled(
     normalize: bool = False,
     atol: float = WEIGHT_SUM_ATOL,
     validate: bool = True,
+    out: np.ndarray | None = None,
 ) -> np.ndarray:
     r"""Linear blend skinning by the compiled kernel: :math:`v' = \bigl(\sum_i w_i S_{n_i}\bigr) v`, one pass over the vertices.
 
@@ -386,12 +431,13 @@ def lbs_compiled(
     joints : (v, k) int
     weights : (v, k) float
     skin : (j, 4, 4) float
-    normalize, atol, validate
+    normalize, atol, validate, out
         As for :func:`~coursekit.skinning.lbs`.
 
     Returns
     -------
     skinned : (v, 3) float64
+        ``out`` when it was given.
 
     Raises
     ------
@@ -402,11 +448,15 @@ def lbs_compiled(
     """
     kernel = _kernel("lbs")
     S = check_skin(skin)
-    V = np.ascontiguousarray(check_points(vertices))
+    # finiteness is checked in the kernel's own pass: a separate np.isfinite pass costs a third of the
+    # kernel's time at a million vertices
+    V = np.ascontiguousarray(check_points(vertices, finite=False))
     J, W, fused = _influences(joints, weights, len(S), len(V), normalize, atol, validate)
     S12 = np.ascontiguousarray(S[:, :3, :].reshape(-1, 12))
-    out = np.empty_like(V)
-    bad, unfit = _run(kernel, len(V), V, J, W, S12, out, fused, atol)
+    out = output_buffer(out, V, vertices=V, joints=J, weights=W)
+    bad, unfit, nonfinite = _run(kernel, len(V), V, J, W, S12, out, fused, atol)
+    if nonfinite:
+        check_points(V)  # raises, naming the first vertex with NaN or infinity (or finds none: an overflowed sum)
     if bad or unfit:
         J, W = _recheck(joints, weights, J, len(S), fused, atol)
         _run(kernel, len(V), V, J, W, S12, out, False, atol)

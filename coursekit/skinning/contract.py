@@ -28,7 +28,8 @@ from numpy.typing import ArrayLike
 from ..errors import MatrixError, ShapeError, SkinError, WeightsError
 from .weights import WEIGHT_SUM_ATOL, validate_weights
 
-__all__ = ["SkinInputs", "check_skin_inputs", "check_skin", "check_points", "check_influences", "strongest_influence"]
+__all__ = ["SkinInputs", "check_skin_inputs", "check_skin", "check_points", "check_influences", "strongest_influence",
+           "output_buffer"]
 
 #: How far the last row of a skin matrix may be from (0, 0, 0, 1).
 AFFINE_ATOL = 1e-9
@@ -87,18 +88,47 @@ def check_skin(skin: ArrayLike, *, dual_quaternions: bool = False) -> np.ndarray
     return S
 
 
-def check_points(points: ArrayLike, name: str = "vertices") -> np.ndarray:
-    """Vertices (or normals) as a finite ``(v, 3)`` float64 array, or a :class:`ShapeError` naming the first bad one."""
+def check_points(points: ArrayLike, name: str = "vertices", finite: bool = True) -> np.ndarray:
+    """Vertices (or normals) as a finite ``(v, 3)`` float64 array, or a :class:`ShapeError` naming the first bad one.
+
+    ``finite=False`` checks the shape only, for a caller that checks finiteness in a pass of its own
+    (the compiled LBS kernel, which reads every coordinate anyway) and calls this again to raise.
+    """
     try:
         V = np.asarray(points, dtype=np.float64)
     except (TypeError, ValueError):
         raise ShapeError(f"{name}: cannot read as numbers; give a (v, 3) float array") from None
     if V.ndim != 2 or V.shape[1] != 3:
         raise ShapeError(f"{name}: expected shape (v, 3), got {V.shape}")
-    if not np.all(np.isfinite(V)):  # one flat pass; the row is looked for only on failure
+    if finite and not np.all(np.isfinite(V)):  # one flat pass; the row is looked for only on failure
         i = int(np.argwhere(~np.isfinite(V))[0, 0])
         raise ShapeError(f"{name}: vertex {i} is {V[i].tolist()}, which has NaN or infinity")
     return V
+
+
+def output_buffer(out: np.ndarray | None, like: np.ndarray, **inputs: np.ndarray) -> np.ndarray:
+    """The ``(v, 3)`` array a skinning function writes into: ``out`` once checked, or a new one like ``like``.
+
+    A frame loop passes the same ``out`` every frame, as an engine keeps one vertex buffer: no new
+    allocation (and no page faults on a fresh 24 MB at a million vertices) per frame.
+
+    Raises
+    ------
+    ShapeError
+        ``out`` is not a writeable, C-ordered float64 array of ``like``'s shape, or shares memory with
+        one of ``inputs`` (name=array), which the skinning still reads while it writes.
+    """
+    if out is None:
+        return np.empty(like.shape, dtype=np.float64)
+    if not (isinstance(out, np.ndarray) and out.shape == like.shape and out.dtype == np.float64
+            and out.flags.c_contiguous and out.flags.writeable):
+        got = f"{out.dtype} {out.shape}" if isinstance(out, np.ndarray) else type(out).__name__
+        raise ShapeError(f"out: expected a writeable C-ordered float64 array of shape {like.shape}, got {got}; "
+                         f"make it once with np.empty({like.shape}) and pass it every frame")
+    for name, a in inputs.items():
+        if a is not None and np.may_share_memory(out, a):
+            raise ShapeError(f"out: shares memory with {name}, which skinning reads while it writes; pass a separate array")
+    return out
 
 
 def _quick_ok(J: np.ndarray, W: np.ndarray, joint_count: int, vertex_count: int, atol: float) -> bool:

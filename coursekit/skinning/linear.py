@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import ShapeError, WeightsError
-from .contract import check_influences, check_points, check_skin, check_skin_inputs
+from .contract import check_influences, check_points, check_skin, check_skin_inputs, output_buffer
 from .weights import WEIGHT_SUM_ATOL
 
 __all__ = [
@@ -299,6 +299,7 @@ def lbs(
     atol: float = WEIGHT_SUM_ATOL,
     validate: bool = True,
     compiled: bool | None = None,
+    out: np.ndarray | None = None,
 ) -> np.ndarray:
     r"""Linear blend skinning, the skinning equation :math:`v' = \sum_{0 \le i < k} w_i\, S_{n_i}\, v`.
 
@@ -331,10 +332,14 @@ def lbs(
         1e-12 relative). ``None`` (default): when numba is installed and the mesh has at least
         :data:`~coursekit.skinning.compiled.COMPILED_MIN_VERTICES` vertices. ``False``: always numpy and
         scipy, the reference. ``True``: always compiled (:class:`~coursekit.errors.BackendError` without numba).
+    out : (v, 3) float64 array, optional
+        Write the result here (C-ordered, not sharing memory with the inputs), as a frame loop reuses
+        one vertex buffer; default a new array.
 
     Returns
     -------
     skinned : (v, 3) float
+        ``out`` when it was given.
 
     Raises
     ------
@@ -353,13 +358,13 @@ def lbs(
 
         if compiled or compiled_path.worth_compiling(vertices):
             return compiled_path.lbs_compiled(vertices, joints, weights, skin, normalize=normalize, atol=atol,
-                                              validate=validate)
+                                              validate=validate, out=out)
     V, J, W, S = check_skin_inputs(vertices, joints, weights, skin, normalize=normalize, atol=atol, validate=validate)
     J = np.ascontiguousarray(J, dtype=np.intp)  # the kernels' index type: no cast per block
     W = np.ascontiguousarray(W, dtype=np.float64)
     V = np.ascontiguousarray(V)
     S12 = np.ascontiguousarray(S[:, :3, :].reshape(-1, 12))
-    out = np.empty_like(V)
+    out = output_buffer(out, V, vertices=V, joints=J, weights=W)
     n = len(V)
     threads = _threads()
     if n < _THREAD_MIN or threads == 1:
