@@ -301,8 +301,8 @@ def _compile_vectorized(dispatcher: Any, signatures: list[Any]) -> None:
     r"""Compile (or load from the cache) ``dispatcher`` for ``signatures`` with LLVM's SLP vectorizer on.
 
     The LBS kernel's twelve accumulators :math:`m_c \mathrel{+}= w\,S_{n,c}` read twelve neighbouring
-    doubles of one matrix row: the superword-level-parallelism pass turns them into three 4-wide
-    vector loads and multiply-adds, about 1.4x fewer cycles a vertex than scalar code, and what brings
+    doubles of one matrix row: the superword-level-parallelism pass turns them into vector loads and
+    multiply-adds of 2 or 4 doubles (as the CPU prefers), about 1.4x fewer cycles a vertex than scalar code, which brings
     the kernel within 2x of the memory-bandwidth floor (``benchmarks/skinning.py --section ladder``).
     numba turns SLP off by default since LLVM has miscompiled other code with it (numba PR 8852), so it
     is switched on for this kernel alone: under numba's global compiler lock (no other function can
