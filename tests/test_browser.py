@@ -374,6 +374,21 @@ def test_live_lab_gets_an_interactive_trame_view_without_noise(page, lab, tmp_pa
     if not render.available():
         pytest.skip(f"VTK cannot render off screen here: {render.probe_offscreen().reason}")
     path = "scratch/trame_view.ipynb"
+    # Only the lab's own port is open, as through an SSH tunnel or a hub: a request to any other port
+    # (trame's own server) is refused, so the view must come through the lab (jupyter-server-proxy).
+    blocked: list[str] = []
+
+    def only_the_labs_port(route):
+        from urllib.parse import urlsplit
+
+        url = urlsplit(route.request.url)
+        if url.scheme in ("http", "https", "ws", "wss") and url.port != lab.port:
+            blocked.append(route.request.url)
+            route.abort()
+        else:
+            route.continue_()
+
+    page.context.route("**/*", only_the_labs_port)
     with _screenshot_on_failure(page, lab, tmp_path):
         _open(page, lab, path)
         _run_all(page)
@@ -382,9 +397,12 @@ def test_live_lab_gets_an_interactive_trame_view_without_noise(page, lab, tmp_pa
         view = cells.nth(1)
         assert view.locator(".jp-OutputArea-output").inner_text().strip() == "", \
             "the 3D cell should show the view only (no 'Using wasm_dir', no traceback)"
+        src = view.locator("iframe").first.get_attribute("src") or ""
+        assert src.startswith("/proxy/"), f"the view should load through the lab's port, not {src!r}"
         frame = view.frame_locator("iframe").first
         frame.locator("canvas").first.wait_for(state="visible")
         assert not _errors_in_outputs(page)
+        assert not blocked, f"the page asked for ports other than the lab's: {blocked[:3]}"
 
 
 # The figure's box, its natural CSS size (PNG pixels over the device-pixel ratio it was drawn for,

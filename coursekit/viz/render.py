@@ -359,9 +359,11 @@ def pyvista():
     import pyvista as pv
 
     pv.OFF_SCREEN = True
-    if os.environ.get("JUPYTERHUB_SERVICE_PREFIX") and importlib.util.find_spec("jupyter_server_proxy"):
-        # On JupyterHub/Binder the browser cannot reach the kernel's localhost port: route trame's
-        # views through jupyter-server-proxy (pyvista derives the prefix from the hub's variables).
+    if importlib.util.find_spec("jupyter_server_proxy") and not os.environ.get("PYVISTA_TRAME_JUPYTER_MODE"):
+        # trame serves each interactive view on a port of its own, which the browser cannot reach
+        # through an SSH tunnel, a hub or Binder: only the lab's port is forwarded. Route the views
+        # through jupyter-server-proxy on the lab's own port instead (/proxy/<port>/; on a hub pyvista
+        # puts JUPYTERHUB_SERVICE_PREFIX before it, and PYVISTA_TRAME_SERVER_PROXY_PREFIX sets another).
         pv.global_theme.trame.server_proxy_enabled = True
     backend = jupyter_backend()
     try:
