@@ -55,9 +55,9 @@ def _free_port() -> int:
 
 
 class Lab:
-    """A JupyterLab server of our own, reachable at ``self.url`` with ``self.token``."""
+    """A JupyterLab server of our own, reachable at ``self.url`` with ``self.token``; ``extra_env`` for its kernels."""
 
-    def __init__(self, root: Path, home: Path):
+    def __init__(self, root: Path, home: Path, extra_env: dict[str, str] | None = None):
         self.root = root
         self.token = secrets.token_hex(16)
         self.port = _free_port()
@@ -71,6 +71,7 @@ class Lab:
             env.pop(name, None)
         env.update(JUPYTER_CONFIG_DIR=str(home / "config"), JUPYTER_RUNTIME_DIR=str(home / "runtime"),
                    JUPYTER_PLATFORM_DIRS="1")
+        env.update(extra_env or {})
         cmd = [sys.executable, "-m", "jupyterlab", "--no-browser", "--ServerApp.ip=127.0.0.1",
                f"--ServerApp.port={self.port}", "--ServerApp.port_retries=0",
                f"--IdentityProvider.token={self.token}", f"--ServerApp.root_dir={root}",
@@ -442,3 +443,74 @@ def test_an_app_fits_a_1280_by_800_window_at_natural_size_or_smaller(browser, la
     finally:
         context.close()
         lab.delete_sessions()
+
+
+# ------------------------------------------------------------------- every lesson, no data, no network
+
+
+def _refuse_other_ports(context, port: int) -> list[str]:
+    """Refuse every request of ``context`` to a port other than ``port``; returns the refused URLs (filled later)."""
+    from urllib.parse import urlsplit
+
+    refused: list[str] = []
+
+    def route(r):
+        url = urlsplit(r.request.url)
+        if url.scheme in ("http", "https", "ws", "wss") and url.port != port:
+            refused.append(r.request.url)
+            r.abort()
+        else:
+            r.continue_()
+
+    context.route("**/*", route)
+    return refused
+
+
+# Every output area with an error, a traceback or anything written to stderr (warnings and
+# download progress included), with its cell's position.
+_ANY_ERROR_OUTPUT = """() => [...document.querySelectorAll('.jp-Notebook .jp-CodeCell')].flatMap((cell, i) =>
+  [...cell.querySelectorAll(".jp-OutputArea-output[data-mime-type='application/vnd.jupyter.stderr'], "
+                          + ".jp-RenderedText[data-mime-type='application/vnd.jupyter.error']")]
+    .map(o => `cell ${i}: ${o.innerText.slice(0, 300)}`))"""
+
+_BROKEN_IMAGES = """() => [...document.querySelectorAll('.jp-OutputArea-output img')]
+  .filter(img => img.complete && img.naturalWidth === 0 && img.style.display !== 'none').length"""
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not CHAPTER_04.is_file(), reason="the lessons do not exist yet")
+def test_every_lesson_runs_in_the_lab_with_no_data_and_no_network(browser, tmp_path_factory, tmp_path):
+    """Each lesson, run in JupyterLab with an empty data folder, an empty cache, a data mirror that
+    refuses connections, and a page that may reach only the lab's port: no error, no traceback, nothing
+    on stderr (no warning, no download line), no broken image."""
+    root = tmp_path_factory.mktemp("offline-root")
+    shutil.copytree(REPO / "notebooks", root / "notebooks", ignore=shutil.ignore_patterns(".ipynb_checkpoints"))
+    home = tmp_path_factory.mktemp("offline-home")
+    (home / "no-data").mkdir()
+    env = {"COURSEKIT_DATA_DIR": str(home / "no-data"), "COURSEKIT_CACHE_DIR": str(home / "cache"),
+           "COURSEKIT_DATA_URL": "http://127.0.0.1:9/"}  # the discard port: refused at once
+    lab = Lab(root, home, extra_env=env)
+    problems: dict[str, list[str]] = {}
+    try:
+        for path in sorted((root / "notebooks").glob("*.ipynb")):
+            name = f"notebooks/{path.name}"
+            context = browser.new_context(viewport={"width": 1400, "height": 1000})
+            refused = _refuse_other_ports(context, lab.port)
+            page = context.new_page()
+            page.set_default_timeout(float(os.environ.get("COURSEKIT_BROWSER_TIMEOUT_MS", 300_000)))
+            try:
+                with _screenshot_on_failure(page, lab, tmp_path):
+                    _open(page, lab, name)
+                    _run_all(page)
+                    found = page.evaluate(_ANY_ERROR_OUTPUT)
+                    if page.evaluate(_BROKEN_IMAGES):
+                        found.append(f"{page.evaluate(_BROKEN_IMAGES)} broken image(s)")
+                    found += [f"asked for another port: {u}" for u in refused[:3]]
+                    if found:
+                        problems[name] = found
+            finally:
+                context.close()
+                lab.delete_sessions()
+    finally:
+        lab.stop()
+    assert not problems, "\n".join(f"{k}:\n  " + "\n  ".join(v) for k, v in problems.items())
