@@ -23,6 +23,7 @@ from ...transforms import quat_from_axis_angle
 from ..figure import Figure
 from ..skeleton import VIEWS, draw_matrix, draw_skeleton, joint_positions, plot_identity_deviation, setup_view
 from .base import App
+from .live import LiveFigure
 
 __all__ = ["BindPoseApp", "bind_pose_app", "bind_pose_figure"]
 
@@ -49,14 +50,27 @@ def bind_pose_figure(state: HierarchyState, show: str | int | None = None, view:
     -------
     matplotlib.figure.Figure
     """
+    fig = _bind_pose_canvas()
+    _draw_bind_pose(fig.axes, state, show, view, extent)
+    return fig
+
+
+def _bind_pose_canvas() -> Figure:
+    """The figure and its three empty panels (the app keeps them and redraws into them)."""
+    fig = Figure(figsize=(11.0, 3.9), layout="constrained")
+    grid = fig.add_gridspec(1, 3, width_ratios=[1.2, 1.3, 1.0])
+    for i in range(3):
+        fig.add_subplot(grid[0, i])
+    return fig
+
+
+def _draw_bind_pose(axes, state: HierarchyState, show, view: str, extent) -> None:
+    ax, bars, matrix = axes
     h = state.hierarchy
     base = state.pose_set.base_pose
     S = state.skinning_matrices
     dev = identity_deviation(S)
     k = int(np.argmax(dev)) if show is None else h.index(show)
-    fig = Figure(figsize=(11.0, 3.9), layout="constrained")
-    grid = fig.add_gridspec(1, 3, width_ratios=[1.2, 1.3, 1.0])
-    ax = fig.add_subplot(grid[0, 0])
     draw_skeleton(ax, h, base, view, color="0.6", linestyle="--", linewidth=1.5, label="base pose", zorder=1,
                   markersize=4)
     draw_skeleton(ax, h, state.world_transforms, view, label="current pose")
@@ -67,9 +81,8 @@ def bind_pose_figure(state: HierarchyState, show: str | int | None = None, view:
     setup_view(ax, view, pts)
     ax.legend(loc="lower right", fontsize=7)
     ax.set_title("base pose and current pose", fontsize=10)
-    plot_identity_deviation(S, h.names, ax=fig.add_subplot(grid[0, 1]), ymax=max(4.0, 1.1 * float(dev.max())))
-    draw_matrix(fig.add_subplot(grid[0, 2]), S[k], f"S of {h.names[k]}")
-    return fig
+    plot_identity_deviation(S, h.names, ax=bars, ymax=max(4.0, 1.1 * float(dev.max())))
+    draw_matrix(matrix, S[k], f"S of {h.names[k]}")
 
 
 class BindPoseApp(App):
@@ -134,6 +147,7 @@ class BindPoseApp(App):
         self.readout = W.HTML()
         self.image = self.image_widget()
         self.png = b""
+        self.live = LiveFigure(_bind_pose_canvas(), dpi=self.dpi * self.scale)
         for s in (*self.sliders.values(), self.show):
             self.on(s)
         self.reset.on_click(self._on_reset)
@@ -153,8 +167,9 @@ class BindPoseApp(App):
         """Run the update loop for the sliders' delta and draw the figure."""
         self.state.update(self.delta())
         show = None if self.show.value == "farthest from I" else self.show.value
-        fig = bind_pose_figure(self.state, show, self.view, extent=self._extent)
-        self.png = self.show_figure(self.image, fig, self.dpi)
+        axes = self.live.fig.axes
+        self.png = self.live.frame(lambda: _draw_bind_pose(axes, self.state, show, self.view, self._extent))
+        self.show_png(self.image, self.png)
         dev = identity_deviation(self.state.skinning_matrices)
         moved = [n for n, d in zip(self.skeleton.names, dev) if d > 1e-9]
         self.readout.value = (

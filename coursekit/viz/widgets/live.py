@@ -1,0 +1,153 @@
+r"""A matplotlib figure that a widget redraws in tens of milliseconds: what changes is drawn over a cached background.
+
+Making a figure from scratch for every slider step costs 200-600 ms: the axes, their ticks and tick
+labels, the layout engine's pass over every text, a full rasterization and a PNG. Most of that does
+not change between two steps. :class:`LiveFigure` keeps one figure for the life of an app and splits
+each frame in two, the way matplotlib's animation module does (*blitting*):
+
+- the **background**: everything the figure holds before the first frame (axes, ticks, labels,
+  titles, anything drawn once), rasterized once, with the layout engine's result then frozen;
+- the **frame's artists**: whatever :meth:`LiveFigure.frame`'s ``draw`` adds to the axes. They are
+  found by comparing each axes' children before and after ``draw``, so a chart's own drawing helpers
+  (``draw_skeleton``, ``ax.plot``, ``ax.bar``, ``ax.text``) are reused as they are. Before the next frame they are
+  removed again.
+
+A frame restores the background's pixels, draws only the new artists over them (in z-order), and
+encodes the pixels as a PNG at a low compression level. If ``draw`` changed anything the background
+shows (axis limits, a title's text, tick positions or labels, a 3D view angle), the figure notices
+from a cheap signature of those, and redraws the background once (it is still a single figure, no
+new ticks or axes are made).
+
+The frame's artists are drawn on top of the background, so a static artist that must cover a
+changing one (a legend over a moving curve) should be drawn in the frame too.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from ..figure import rgba_png
+
+__all__ = ["LiveFigure"]
+
+
+def _signature(ax) -> tuple:
+    """What an axes' background shows that a frame's drawing might change: limits, texts, ticks, view."""
+    sig: list[Any] = [ax.get_position().bounds, ax.get_xlim(), ax.get_ylim(), ax.get_visible()]
+    if hasattr(ax, "get_zlim"):
+        sig += [ax.get_zlim(), getattr(ax, "elev", None), getattr(ax, "azim", None), getattr(ax, "roll", None)]
+    for t in (ax.title, getattr(ax, "_left_title", None), getattr(ax, "_right_title", None)):
+        if t is not None:
+            sig.append(t.get_text())
+    for axis in (ax.xaxis, ax.yaxis):
+        sig.append(axis.get_label_text())
+        sig.append(tuple(np.round(axis.get_majorticklocs(), 12)))
+        sig.append(tuple(t.get_text() for t in axis.get_majorticklabels()))
+    return tuple(sig)
+
+
+class LiveFigure:
+    """One matplotlib figure redrawn frame after frame: a cached background and the frame's own artists.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        With its axes and everything that stays the same from frame to frame already drawn into it.
+    dpi : float
+        Pixels per inch of the PNG (a widget's ``dpi * scale``).
+
+    Attributes
+    ----------
+    full_draws : int
+        Times the background was drawn (once at the start, again whenever a frame changed it).
+    frames : int
+        Frames made.
+
+    Examples
+    --------
+    >>> from coursekit.viz.figure import Figure
+    >>> fig = Figure(figsize=(3, 2))
+    >>> ax = fig.add_subplot()
+    >>> _ = ax.set(xlim=(0, 1), ylim=(0, 1))
+    >>> live = LiveFigure(fig, dpi=50)
+    >>> png = live.frame(lambda: ax.plot([0, 1], [0, 0.5]))
+    >>> png[:4] == b"\x89PNG"
+    True
+    """
+
+    def __init__(self, fig, dpi: float = 100.0):
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+        self.fig = fig
+        self.dpi = float(dpi)
+        fig.set_dpi(self.dpi)
+        self.canvas = FigureCanvasAgg(fig)
+        self._lock = threading.Lock()
+        self._artists: list = []
+        self._background = None
+        self._signature: tuple | None = None
+        self.full_draws = 0
+        self.frames = 0
+
+    # -- the two kinds of drawing ------------------------------------------------------------------
+
+    def _signatures(self) -> tuple:
+        return tuple(_signature(ax) for ax in self.fig.axes)
+
+    def _draw_background(self) -> None:
+        for a in self._artists:
+            a.set_animated(True)  # a full draw skips animated artists: they are the frame's, not the background's
+        self.canvas.draw()
+        if self.full_draws == 0:
+            # keep the layout engine's first result: later frames must not move the axes under the background
+            self.fig.set_layout_engine("none")
+        self._background = self.canvas.copy_from_bbox(self.fig.bbox)
+        self._signature = self._signatures()
+        self.full_draws += 1
+
+    def frame(self, draw: Callable[[], Any] | None = None) -> bytes:
+        """Remove the last frame's artists, run ``draw`` (which adds this frame's), and return the PNG.
+
+        Parameters
+        ----------
+        draw : callable, optional
+            Adds this frame's artists to the figure's axes (its return value is ignored). None redraws
+            the background alone.
+
+        Returns
+        -------
+        bytes
+            A PNG of the whole figure.
+        """
+        with self._lock:
+            for a in self._artists:
+                a.remove()
+            self._artists = []
+            before = {id(ax): set(map(id, ax.get_children())) for ax in self.fig.axes}
+            if draw is not None:
+                draw()
+            new = []
+            for ax in self.fig.axes:
+                old = before.get(id(ax), set())
+                new += [c for c in ax.get_children() if id(c) not in old]
+            self._artists = sorted(new, key=lambda a: a.get_zorder())  # stable: equal z-orders keep drawing order
+            for a in self._artists:
+                a.set_animated(True)
+            if self._background is None or self._signatures() != self._signature:
+                self._draw_background()
+            else:
+                self.canvas.restore_region(self._background)
+            renderer = self.canvas.get_renderer()
+            for a in self._artists:
+                if hasattr(a, "do_3d_projection"):  # mplot3d's collections and patches project when drawn by their axes
+                    a.do_3d_projection()
+                a.draw(renderer)
+            self.frames += 1
+            return self._png()
+
+    def _png(self) -> bytes:
+        return rgba_png(np.asarray(self.canvas.buffer_rgba()))

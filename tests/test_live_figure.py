@@ -1,0 +1,86 @@
+"""The widgets' fast redraw: a LiveFigure frame looks like a figure drawn from scratch, and the fast PNG writer
+round-trips through Pillow's decoder (an independent reader)."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from PIL import Image
+
+from coursekit.errors import ShapeError
+from coursekit.viz.figure import Figure, png_size, rgba_png
+from coursekit.viz.widgets.live import LiveFigure
+
+
+def pixels(png: bytes) -> np.ndarray:
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=int)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(1, 40), st.integers(1, 40), st.integers(0, 2**32 - 1), st.sampled_from([0, 1, 6, 9]))
+def test_rgba_png_round_trips_through_pillow(h, w, seed, level):
+    rgba = np.random.default_rng(seed).integers(0, 256, size=(h, w, 4), dtype=np.uint8)
+    png = rgba_png(rgba, compress_level=level)
+    assert png_size(png) == (w, h)
+    assert np.array_equal(np.asarray(Image.open(io.BytesIO(png))), rgba)
+
+
+@pytest.mark.parametrize("bad", [np.zeros((4, 4, 3), np.uint8), np.zeros((4, 4, 4)), np.zeros((0, 4, 4), np.uint8)])
+def test_rgba_png_refuses_what_is_not_an_rgba_frame(bad):
+    with pytest.raises(ShapeError, match="rgba_png"):
+        rgba_png(bad)
+
+
+def _canvas():
+    fig = Figure(figsize=(3.0, 2.0), layout="constrained")
+    ax = fig.add_subplot()
+    ax.set(xlim=(0, 10), ylim=(-1.5, 1.5), title="a title", xlabel="x")
+    ax.grid(True)
+    return fig, ax
+
+
+def _curve(ax, phase):
+    x = np.linspace(0, 10, 200)
+    ax.plot(x, np.sin(x + phase), color="tab:blue")
+    ax.text(1, 1.2, f"phase {phase:.1f}")
+
+
+def test_a_frame_looks_like_the_same_figure_drawn_from_scratch():
+    fig, ax = _canvas()
+    live = LiveFigure(fig, dpi=80)
+    for phase in (0.0, 1.0, 2.5):
+        png = live.frame(lambda phase=phase: _curve(ax, phase))
+        ref_fig, ref_ax = _canvas()
+        _curve(ref_ax, phase)
+        ref_fig.set_dpi(80)
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+        canvas = FigureCanvasAgg(ref_fig)
+        canvas.draw()
+        ref = np.asarray(canvas.buffer_rgba())[..., :3].astype(int)
+        got = pixels(png)
+        assert got.shape == ref.shape
+        # The same artists over the same background. The one known difference: a frame's artists go
+        # over the background, so where the curve meets the left spine (z-order 2.5, above lines at 2
+        # in a full draw) the curve is on top; a handful of pixels, nowhere else.
+        differ = np.abs(got - ref).max(axis=2) > 2
+        assert differ.sum() <= 0.001 * differ.size, f"phase {phase}: {differ.sum()} pixels differ"
+    assert live.full_draws == 1 and live.frames == 3  # the background was drawn once
+    assert len(ax.lines) == 1 and len(ax.texts) == 1  # last frame's artists only: earlier ones were removed
+
+
+def test_a_frame_that_changes_the_background_redraws_it():
+    fig, ax = _canvas()
+    live = LiveFigure(fig, dpi=60)
+    live.frame(lambda: _curve(ax, 0.0))
+    a = pixels(live.frame(lambda: (_curve(ax, 0.0), ax.set_title("another title"))))
+    assert live.full_draws == 2
+    b = pixels(live.frame(lambda: (_curve(ax, 0.0), ax.set_xlim(0, 20))))
+    assert live.full_draws == 3
+    assert not np.array_equal(a, b)
+    live.frame(lambda: _curve(ax, 0.0))
+    assert live.full_draws == 3  # unchanged background: no full draw
