@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from PIL import Image
 
 from coursekit.errors import ShapeError
-from coursekit.viz.figure import Figure, png_size, rgba_png
+from coursekit.viz.figure import Figure, image_png, png_size
 from coursekit.viz.widgets.live import LiveFigure
 
 
@@ -21,18 +21,21 @@ def pixels(png: bytes) -> np.ndarray:
 
 
 @settings(max_examples=30, deadline=None)
-@given(st.integers(1, 40), st.integers(1, 40), st.integers(0, 2**32 - 1), st.sampled_from([0, 1, 6, 9]))
-def test_rgba_png_round_trips_through_pillow(h, w, seed, level):
-    rgba = np.random.default_rng(seed).integers(0, 256, size=(h, w, 4), dtype=np.uint8)
-    png = rgba_png(rgba, compress_level=level)
+@given(st.integers(1, 40), st.integers(1, 40), st.sampled_from([3, 4]), st.integers(0, 2**32 - 1),
+       st.sampled_from([0, 1, 6, 9]))
+def test_image_png_round_trips_through_pillow(h, w, channels, seed, level):
+    frame = np.random.default_rng(seed).integers(0, 256, size=(h, w, channels), dtype=np.uint8)
+    png = image_png(frame, compress_level=level)
     assert png_size(png) == (w, h)
-    assert np.array_equal(np.asarray(Image.open(io.BytesIO(png))), rgba)
+    back = Image.open(io.BytesIO(png))
+    assert back.mode == ("RGBA" if channels == 4 else "RGB")
+    assert np.array_equal(np.asarray(back), frame)
 
 
-@pytest.mark.parametrize("bad", [np.zeros((4, 4, 3), np.uint8), np.zeros((4, 4, 4)), np.zeros((0, 4, 4), np.uint8)])
-def test_rgba_png_refuses_what_is_not_an_rgba_frame(bad):
-    with pytest.raises(ShapeError, match="rgba_png"):
-        rgba_png(bad)
+@pytest.mark.parametrize("bad", [np.zeros((4, 4, 2), np.uint8), np.zeros((4, 4, 4)), np.zeros((0, 4, 4), np.uint8)])
+def test_image_png_refuses_what_is_not_an_rgba_frame(bad):
+    with pytest.raises(ShapeError, match="image_png"):
+        image_png(bad)
 
 
 def _canvas():

@@ -20,7 +20,7 @@ from matplotlib.figure import Figure as _MplFigure
 
 from ..errors import ShapeError
 
-__all__ = ["Figure", "figure_png", "image_png", "rgba_png", "png_size", "PNG_SIGNATURE"]
+__all__ = ["Figure", "figure_png", "image_png", "png_size", "PNG_SIGNATURE"]
 
 #: The eight bytes every PNG file starts with.
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -63,52 +63,31 @@ def figure_png(fig: _MplFigure, dpi: int = 80, tight: bool = False) -> bytes:
     return buf.getvalue()
 
 
-def image_png(rgb, compress_level: int = 1) -> bytes:
-    """Encode a frame ``(h, w, 3)`` or ``(h, w, 4)`` uint8 as PNG bytes.
+def _chunk(kind: bytes, data: bytes) -> bytes:
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
 
-    A low ``compress_level`` (0-9) trades a somewhat larger file for much less encoding time, which is
-    what a frame shown once and replaced wants.
+
+def image_png(rgb, compress_level: int = 1) -> bytes:
+    """Encode a frame ``(h, w, 3)`` or ``(h, w, 4)`` uint8 (an off-screen render, a canvas's ``buffer_rgba()``) as a PNG, fast.
+
+    A widget shows each frame once and replaces it, so encoding time matters more than size: every
+    row is written unfiltered (PNG filter type 0) and the whole image deflated once at
+    ``compress_level`` (0-9), about 3x faster than Pillow's PNG writer (which tries a filter per row)
+    for files some 15 % larger.
 
     Raises
     ------
     ShapeError
         If ``rgb`` is not an RGB or RGBA uint8 image.
     """
-    from PIL import Image
-
     a = np.asarray(rgb)
     if a.ndim != 3 or a.shape[2] not in (3, 4) or a.dtype != np.uint8 or 0 in a.shape:
         raise ShapeError(f"image_png: expected an (h, w, 3) or (h, w, 4) uint8 image, got {a.dtype} {a.shape}")
-    buf = io.BytesIO()
-    Image.fromarray(np.ascontiguousarray(a)).save(buf, format="PNG", compress_level=int(compress_level))
-    return buf.getvalue()
-
-
-def _chunk(kind: bytes, data: bytes) -> bytes:
-    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
-
-
-def rgba_png(rgba, compress_level: int = 1) -> bytes:
-    """Encode an ``(h, w, 4)`` uint8 frame (a canvas's ``buffer_rgba()``) as a PNG, fast.
-
-    A widget shows each frame once and replaces it, so encoding time matters more than size: this
-    writes every row unfiltered (PNG filter type 0) and deflates the whole image once at a low level,
-    about 2.5x faster than Pillow's PNG writer on a figure (which tries a filter per row), for files
-    some 15 % larger.
-
-    Raises
-    ------
-    ShapeError
-        If ``rgba`` is not an ``(h, w, 4)`` uint8 image.
-    """
-    a = np.asarray(rgba)
-    if a.ndim != 3 or a.shape[2] != 4 or a.dtype != np.uint8 or 0 in a.shape:
-        raise ShapeError(f"rgba_png: expected an (h, w, 4) uint8 image, got {a.dtype} {a.shape}")
-    h, w, _ = a.shape
-    rows = np.empty((h, 1 + 4 * w), dtype=np.uint8)
+    h, w, c = a.shape
+    rows = np.empty((h, 1 + c * w), dtype=np.uint8)
     rows[:, 0] = 0  # filter type "None" on every row
-    rows[:, 1:] = a.reshape(h, 4 * w)
-    header = struct.pack(">IIBBBBB", w, h, 8, 6, 0, 0, 0)  # 8 bits per channel, colour type 6 (RGBA)
+    rows[:, 1:] = a.reshape(h, c * w)
+    header = struct.pack(">IIBBBBB", w, h, 8, 6 if c == 4 else 2, 0, 0, 0)  # 8 bits a channel; colour type RGBA or RGB
     return (PNG_SIGNATURE + _chunk(b"IHDR", header) + _chunk(b"IDAT", zlib.compress(rows, int(compress_level)))
             + _chunk(b"IEND", b""))
 

@@ -21,7 +21,15 @@ from ...hierarchy import HierarchyState, Pose
 from ...skinning.measure import identity_deviation
 from ...transforms import quat_from_axis_angle
 from ..figure import Figure
-from ..skeleton import VIEWS, draw_matrix, draw_skeleton, joint_positions, plot_identity_deviation, setup_view
+from ..skeleton import (
+    CURRENT_COLOR,
+    VIEWS,
+    draw_matrix,
+    draw_skeleton,
+    joint_positions,
+    plot_identity_deviation,
+    setup_view,
+)
 from .base import App
 from .live import LiveFigure
 
@@ -51,6 +59,7 @@ def bind_pose_figure(state: HierarchyState, show: str | int | None = None, view:
     matplotlib.figure.Figure
     """
     fig = _bind_pose_canvas()
+    _draw_base_pose(fig.axes, state, view)
     _draw_bind_pose(fig.axes, state, show, view, extent)
     return fig
 
@@ -64,24 +73,37 @@ def _bind_pose_canvas() -> Figure:
     return fig
 
 
-def _draw_bind_pose(axes, state: HierarchyState, show, view: str, extent) -> None:
+def _draw_base_pose(axes, state: HierarchyState, view: str) -> None:
+    """What does not move with the sliders: the base pose, the legend, the first panel's title."""
+    from matplotlib.lines import Line2D
+
+    ax = axes[0]
+    draw_skeleton(ax, state.hierarchy, state.pose_set.base_pose, view, color="0.6", linestyle="--", linewidth=1.5,
+                  zorder=1, markersize=4)
+    # handles of their own: the app draws the current pose anew every frame, over a legend drawn once
+    ax.legend(handles=[Line2D([], [], color="0.6", linestyle="--", linewidth=1.5, label="base pose"),
+                       Line2D([], [], color=CURRENT_COLOR, linewidth=2.5, label="current pose")],
+              loc="lower right", fontsize=7)
+    ax.set_title("base pose and current pose", fontsize=10)
+
+
+def _draw_bind_pose(axes, state: HierarchyState, show, view: str, extent, ymax: float | None = None) -> None:
+    """What the sliders move: the current pose, ||S_n - I|| per joint, one S_n (bars up to ``ymax``, default fitted)."""
     ax, bars, matrix = axes
     h = state.hierarchy
     base = state.pose_set.base_pose
     S = state.skinning_matrices
     dev = identity_deviation(S)
-    k = int(np.argmax(dev)) if show is None else h.index(show)
-    draw_skeleton(ax, h, base, view, color="0.6", linestyle="--", linewidth=1.5, label="base pose", zorder=1,
-                  markersize=4)
-    draw_skeleton(ax, h, state.world_transforms, view, label="current pose")
+    # a joint and its unmoved children have the same S up to rounding: the first of them, not whichever
+    # rounding favours this frame (a title that flips between them would redraw the whole figure)
+    k = int(np.argmax(np.round(dev, 9))) if show is None else h.index(show)
+    draw_skeleton(ax, h, state.world_transforms, view)
     p = joint_positions(h, state.world_transforms)
     ax.plot(*p[k, list(VIEWS[view][:2])], marker="o", markersize=11, markerfacecolor="none",
             markeredgecolor="tab:red", linestyle="none")
     pts = np.concatenate([p, joint_positions(h, base)] + ([np.asarray(extent)] if extent is not None else []))
     setup_view(ax, view, pts)
-    ax.legend(loc="lower right", fontsize=7)
-    ax.set_title("base pose and current pose", fontsize=10)
-    plot_identity_deviation(S, h.names, ax=bars, ymax=max(4.0, 1.1 * float(dev.max())))
+    plot_identity_deviation(S, h.names, ax=bars, ymax=max(4.0, 1.1 * float(dev.max())) if ymax is None else ymax)
     draw_matrix(matrix, S[k], f"S of {h.names[k]}")
 
 
@@ -147,7 +169,10 @@ class BindPoseApp(App):
         self.readout = W.HTML()
         self.image = self.image_widget()
         self.png = b""
-        self.live = LiveFigure(_bind_pose_canvas(), dpi=self.dpi * self.scale)
+        self._ymax = 4.0
+        canvas = _bind_pose_canvas()
+        _draw_base_pose(canvas.axes, self.state, view)
+        self.live = LiveFigure(canvas, dpi=self.dpi * self.scale)
         for s in (*self.sliders.values(), self.show):
             self.on(s)
         self.reset.on_click(self._on_reset)
@@ -168,9 +193,12 @@ class BindPoseApp(App):
         self.state.update(self.delta())
         show = None if self.show.value == "farthest from I" else self.show.value
         axes = self.live.fig.axes
-        self.png = self.live.frame(lambda: _draw_bind_pose(axes, self.state, show, self.view, self._extent))
-        self.show_png(self.image, self.png)
+        # the bars' scale only grows, in whole units: a frame that keeps the limits is drawn over the
+        # cached background, one that changes them redraws the whole figure
         dev = identity_deviation(self.state.skinning_matrices)
+        self._ymax = max(self._ymax, float(np.ceil(1.1 * dev.max())))
+        self.png = self.live.frame(lambda: _draw_bind_pose(axes, self.state, show, self.view, self._extent, self._ymax))
+        self.show_png(self.image, self.png)
         moved = [n for n, d in zip(self.skeleton.names, dev) if d > 1e-9]
         self.readout.value = (
             f"<code>max ||S - I|| = {dev.max():.3f}</code>; joints whose S is not the identity: "

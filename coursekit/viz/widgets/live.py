@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from ..figure import rgba_png
+from ..figure import image_png
 
 __all__ = ["LiveFigure"]
 
@@ -150,4 +150,4 @@ class LiveFigure:
             return self._png()
 
     def _png(self) -> bytes:
-        return rgba_png(np.asarray(self.canvas.buffer_rgba()))
+        return image_png(np.asarray(self.canvas.buffer_rgba()))
