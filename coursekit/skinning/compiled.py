@@ -123,7 +123,7 @@ def worth_compiling(vertices: object) -> bool:
 
 def _lbs_kernel(
     V: np.ndarray, J: np.ndarray, W: np.ndarray, S12: np.ndarray, out: np.ndarray, check: bool, atol: float
-) -> tuple[int, int]:  # pragma: no cover - compiled
+) -> tuple[int, int, int]:  # pragma: no cover - compiled
     """``out[v] = M_v (V[v], 1)`` with ``M_v = sum_i W[v, i] S12[J[v, i]]``.
 
     Returns (indices out of range, vertices breaking the weight rules, vertices that may hold NaN or
@@ -265,7 +265,7 @@ def _kernel(name: str) -> Callable[..., Any]:
     assert numba is not None
     with _compile_lock:
         if not _compiled:
-            kernels = {"lbs": _lbs_kernel, "dqs": _dqs_kernel}
+            kernels: dict[str, Callable[..., Any]] = {"lbs": _lbs_kernel, "dqs": _dqs_kernel}
             # numba fixes a function's cache folder when it is decorated: point it at coursekit's
             # cache for these kernels only, and leave the caller's setting as it was.
             settings: Any = numba.config
