@@ -68,12 +68,12 @@ def _bind_pose():
 
 def _rigid():
     app = ck.viz.widgets.ch05.rigid_skinning_app(size=(160, 120), backend="matplotlib")
-    return app, app.image, (160, 120), lambda: setattr(app.time, "value", 0.5)
+    return app, app.image, (320, 240), lambda: setattr(app.time, "value", 0.5)
 
 
 def _weighted():
     app = ck.viz.widgets.ch06.weighted_skinning_app(ck.data.character(), size=(200, 160), backend="matplotlib")
-    return app, app.image, (200, 160), lambda: setattr(app.method, "value", "rigid")
+    return app, app.image, (400, 320), lambda: setattr(app.method, "value", "rigid")
 
 
 def _dual():
@@ -106,8 +106,8 @@ def _candy():
 #: of the height, and an app's controls up to 200 px). The browser test checks the real layout.
 FIT_CSS = (1100, 560)
 
-#: The PNG pixels per CSS pixel of each app's image (3D views rendered by software GL stay at 1x).
-SCALES = {"ch05": 1.0, "ch06": 1.0}
+#: The PNG pixels per CSS pixel of each app's image, where it is not 2 (none now: the 3D views too render at 2x).
+SCALES: dict[str, float] = {}
 
 APPS = {"ch01": _sprite, "ch02": _puppet, "ch02b": _gimbal, "ch03": _combine, "ch04": _bind_pose, "ch05": _rigid, "ch06": _weighted,
         "ch07-ik": _ik, "ch07-path": _path, "ch07-tube": _tube, "ch08": _dual, "ch09": _candy}

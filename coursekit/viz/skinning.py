@@ -425,6 +425,11 @@ class SkinnedScene:
         ``"auto"`` takes pyvista where VTK renders off screen, else matplotlib (with a one-line notice).
     ax : matplotlib 3D axes, optional
         Draw into these (matplotlib back end).
+    pixel_ratio : float
+        Image pixels per CSS pixel the pyvista frame is rendered for (``window_size`` is in image
+        pixels): sizes given in pixels (text, bone width, joint dots) scale with it. At 2 or more the
+        render is not multisampled: the browser's downscale smooths the edges (supersampling), and
+        software OpenGL (llvmpipe) renders a 2x frame without MSAA faster than a 1x frame with it.
 
     Attributes
     ----------
@@ -435,7 +440,8 @@ class SkinnedScene:
 
     def __init__(self, asset: SkinnedAsset, animation=0, time: float = 0.0, method: str = "lbs", joint=None,
                  backend: str = "auto", ax=None, view=(15.0, -60.0), title=None, skeleton: bool = True,
-                 max_faces: int = 20000, window_size=None, xray: bool = False, up: str = "auto"):
+                 max_faces: int = 20000, window_size=None, xray: bool = False, up: str = "auto",
+                 pixel_ratio: float = 1.0):
         if not isinstance(asset, SkinnedAsset):
             raise AssetError(f"SkinnedScene: expected a SkinnedAsset, got {type(asset).__name__}")
         if backend not in ("auto", "pyvista", "matplotlib"):
@@ -467,13 +473,14 @@ class SkinnedScene:
         K, positions, normals = _frame_data(asset, animation, time, method, normals=True)
         self.timings["skin"] = _time.perf_counter() - t0
         if pv is not None:
-            self._build_pyvista(pv, K, positions, normals, (520, 420) if window_size is None else window_size)
+            self._build_pyvista(pv, K, positions, normals, (520, 420) if window_size is None else window_size,
+                                float(pixel_ratio))
         else:
-            self._build_mpl(K, positions, ax, view, window_size)
+            self._build_mpl(K, positions, ax, view, window_size, float(pixel_ratio))
 
     # -- building (once) ---------------------------------------------------------------------------
 
-    def _build_pyvista(self, pv, K, positions, normals, window_size):
+    def _build_pyvista(self, pv, K, positions, normals, window_size, pixel_ratio=1.0):
         pts = np.concatenate(positions)
         faces = np.hstack([np.full((len(self._faces), 1), 3), self._faces]).ravel()
         self.mesh = pv.PolyData(pts.copy(), faces)
@@ -482,15 +489,18 @@ class SkinnedScene:
         self.mesh.point_data["Normals"] = np.concatenate(normals)
         self.mesh.point_data.active_normals_name = "Normals"
         self.plotter = pv.Plotter(off_screen=True, window_size=list(window_size))
+        self._px = pixel_ratio
+        if pixel_ratio >= 2:
+            render.gl_call(self.plotter.disable_anti_aliasing)
         self._add_pyvista_mesh()
         jp, lines = skeleton_segments(self.asset, K)
         self.joints_poly = pv.PolyData(jp.copy())
         self.bones_poly = pv.PolyData(jp.copy(), lines=np.hstack([np.full((len(lines), 1), 2), lines]).ravel())
         if self.skeleton:
-            self.plotter.add_mesh(self.bones_poly, color=_BONE, line_width=3, render_lines_as_tubes=True)
-            self.plotter.add_mesh(self.joints_poly, color=_JOINT, point_size=10, render_points_as_spheres=True)
+            self.plotter.add_mesh(self.bones_poly, color=_BONE, line_width=3 * pixel_ratio, render_lines_as_tubes=True)
+            self.plotter.add_mesh(self.joints_poly, color=_JOINT, point_size=10 * pixel_ratio, render_points_as_spheres=True)
         if self.title:
-            self.plotter.add_text(self.title, font_size=10)
+            self.plotter.add_text(self.title, font_size=int(round(10 * pixel_ratio)))
         self.plotter.camera_position = "xy" if self.up == "y" else "xz"
         self.plotter.camera.azimuth = 30
         self.plotter.camera.elevation = 15
@@ -514,10 +524,10 @@ class SkinnedScene:
             self.mesh_actor = self.plotter.add_mesh(self.mesh, scalars="weight", cmap=_CMAP, clim=[0, 1],
                                   scalar_bar_args={"title": f"weight of\n{self._joint_name()}", "n_labels": 3, "fmt": "%.1f",
                                                    "vertical": True, "position_x": 0.8, "position_y": 0.12,
-                                                   "height": 0.6, "width": 0.06, "title_font_size": 12,
-                                                   "label_font_size": 11})
+                                                   "height": 0.6, "width": 0.06, "title_font_size": int(round(12 * self._px)),
+                                                   "label_font_size": int(round(11 * self._px))})
             for bar in self.plotter.scalar_bars.values():
-                bar.SetVerticalTitleSeparation(6)  # the title's second line clear of the top label
+                bar.SetVerticalTitleSeparation(int(round(6 * self._px)))  # the title's second line clear of the top label
         else:
             self.mesh_actor = self.plotter.add_mesh(self.mesh, color="#9ecae1")
         self.mesh_actor.prop.opacity = 0.45 if self.xray else 1.0
@@ -531,7 +541,7 @@ class SkinnedScene:
             self._legend = None
         self._add_pyvista_mesh()
 
-    def _build_mpl(self, K, positions, ax, view, window_size=None):
+    def _build_mpl(self, K, positions, ax, view, window_size=None, pixel_ratio=1.0):
         import matplotlib
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from mpl_toolkits.mplot3d.art3d import Poly3DCollection
@@ -541,8 +551,10 @@ class SkinnedScene:
         own = ax is None
         if own:
             # not through pyplot: the notebook shows the figure only where it is returned or drawn
-            # window_size in pixels at the figure's 100 dpi, so a screenshot has the size asked for
-            self.figure = Figure(figsize=(5.5, 5) if window_size is None else (window_size[0] / 100, window_size[1] / 100))
+            # window_size in pixels at 100 dpi per CSS pixel, so a screenshot has the size asked for
+            dpi = 100 * pixel_ratio
+            self.figure = Figure(figsize=(5.5, 5) if window_size is None else (window_size[0] / dpi, window_size[1] / dpi),
+                                 dpi=dpi)
             FigureCanvasAgg(self.figure)
             left = 0.3 if self.categorical else 0.05
             ax = self.figure.add_axes((left, 0.05, 0.8 - left, 0.85), projection="3d")
