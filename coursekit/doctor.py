@@ -223,8 +223,10 @@ def _data_check() -> Check:
                                      f"real assets are read from the cache {cache} where downloaded")
     local = config.data_dir()
     if local is None:
-        where = "no data folder (set COURSEKIT_DATA_DIR to a copy of the course data)"
-    elif folder is not None:
+        return Check("data", "ok", f"no data folder (COURSEKIT_DATA_DIR is not set and {config._DEV_DATA} does not "
+                                   f"exist): real assets are read from the cache {cache} where downloaded; every "
+                                   "lesson runs without them (coursekit's own stand-ins)")
+    if folder is not None:
         where = f"the data folder COURSEKIT_DATA_DIR={local}"
     else:
         where = f"the data folder {local} (shared/data beside the checkout)"
@@ -288,8 +290,9 @@ _PROBE_TIME = re.compile(r"; probe \d+(?:\.\d+)? s")
 def summary(checks: list[Check] | None = None) -> list[Check]:
     """The checks folded into a short table, as the start page shows them.
 
-    The installed packages make one row and the real assets one row ("13 of 13 assets here"); every
-    package or asset that is not ``ok`` keeps a row of its own, and so does every other check. Timings
+    The installed packages make one row and the real assets one row ("13 of 13 assets here", naming
+    the missing ones); every package that is not ``ok`` keeps a row of its own, and so does an asset
+    that is there but not verified, and every other check. Timings
     are left out, so that the same machine gives the same rows.
 
     Parameters
@@ -311,11 +314,15 @@ def summary(checks: list[Check] | None = None) -> list[Check]:
                     + ", ".join(f"{c.name} {c.detail}" for c in present))] if present else []
     folded += [c for c in packages if c.status != "ok"]
     here = sum(c.status == "ok" for c in assets)
-    data = [c for c in assets if c.status != "ok"]
+    # a missing asset is one name in the data row (it has one fix for all: data fetch); an asset
+    # that is there but fails its checksum keeps a row of its own
+    missing = [c.name.removeprefix("data: ") for c in assets if c.status != "ok" and c.detail.startswith("missing")]
+    data = [c for c in assets if c.status != "ok" and not c.detail.startswith("missing")]
     if assets:
         data.append(Check("real course data", "ok" if here == len(assets) else "warn",
                           f"{here} of {len(assets)} assets here" + ("" if here == len(assets) else
-                          "; the lessons use coursekit's own stand-ins for the rest (python -m coursekit data fetch)")))
+                          (f"; missing: {', '.join(missing)}" if missing else "")
+                          + "; the lessons use coursekit's own stand-ins for the rest (python -m coursekit data fetch)")))
     rows = rest[:2] + folded + rest[2:] + data
     return [Check(c.name, c.status, _PROBE_TIME.sub("", c.detail)) for c in rows]
 

@@ -62,10 +62,12 @@ def test_summary_folds_what_is_fine_and_keeps_every_problem():
     rows = doctor.summary(checks)
     assert [(r.name, r.status) for r in rows] == [
         ("coursekit", "ok"), ("python", "ok"), ("packages", "ok"), ("scipy", "fail"), ("vtk", "warn"),
-        ("3D rendering", "ok"), ("chromium", "ok"), ("data: gltf/CesiumMan", "warn"), ("real course data", "warn")]
+        ("3D rendering", "ok"), ("chromium", "ok"), ("real course data", "warn")]
     assert rows[2].detail == "1 of 3 installed: numpy 2.0"
     assert rows[5].detail == "VTK 9 renders off screen with EGL (llvmpipe)"  # no timing: stored pages repeat
-    assert rows[-1].detail.startswith("1 of 2 assets here")
+    assert rows[-1].detail.startswith("1 of 2 assets here; missing: gltf/CesiumMan;")
+    corrupt = checks + [doctor.Check("data: md5/guard", "warn", "present but not verified: sha256 differs")]
+    assert [r.name for r in doctor.summary(corrupt)][-2:] == ["data: md5/guard", "real course data"]
     all_fine = [c for c in checks if c.status == "ok"]
     assert [r.name for r in doctor.summary(all_fine)][-1] == "real course data"
     assert doctor.summary(all_fine)[-1].status == "ok"

@@ -337,7 +337,10 @@ def conclusion(rows: list[Timing], bandwidth: float) -> str:
         text = (f"{method.upper()} at {n:,} vertices: the fastest rung here is {best.rung} "
                 f"({best.seconds * 1e3:.3g} ms a frame, {_fmt_ns(best.per_vertex)} a vertex)")
         if "python" in at and best.rung != "python":
-            text += f", {at['python'].seconds / best.seconds:,.0f} times the plain Python loop"
+            py = at["python"]
+            text += f", {py.seconds / best.seconds:,.0f} times the plain Python loop"
+            if py.extrapolated:
+                text += f" (its time extrapolated from {py.measured_vertices:,} vertices)"
         if "numpy" in at and best.rung != "numpy":
             text += f" and {at['numpy'].seconds / best.seconds:.2g} times numpy"
         text += (f"; the memory floor is {_fmt_ns(floor)} a vertex ({bandwidth / 1e9:.1f} GB/s copy bandwidth), "
@@ -345,6 +348,14 @@ def conclusion(rows: list[Timing], bandwidth: float) -> str:
         if "numpy" in at:
             text += f" (numpy: {at['numpy'].per_vertex / floor:.2g} times)"
         out.append(text + ".")
+    if any(r.rung == "gpu" and np.isfinite(r.seconds) for r in rows):
+        from .. import gpu
+
+        info = gpu.context_info() if gpu.unavailable_reason() is None else None
+        if info is not None and info.software:
+            out.append(f"The GPU rung ran on {info.renderer}: software OpenGL on the CPU, no graphics card, "
+                       "so its times say nothing of a real GPU's (on a laptop's GPU the same shaders run on "
+                       "hundreds of cores).")
     missing = {(r.rung, r.reason) for r in rows if r.reason}
     out += [f"Not measured: {reason}" for _, reason in sorted(missing)]
     return "\n".join(out)
@@ -364,8 +375,9 @@ def compile_times(timeout: float = 600.0) -> tuple[dict[str, float], dict[str, f
     here, fresh : dict
         ``{"lbs": s, "dqs": s}``; ``fresh`` is None when the second process failed.
     cached_before : bool
-        Whether the disk cache already held kernels before this process's first call (then ``here``
-        is a cache load too, not a compilation).
+        Whether this process's first calls loaded every kernel from the disk cache (then ``here`` is
+        a cache load too, not a compilation): numba's own count of cache hits and misses, so a cache
+        that an edit of the kernels made stale counts as the compilation it causes.
 
     Raises
     ------
@@ -373,14 +385,13 @@ def compile_times(timeout: float = 600.0) -> tuple[dict[str, float], dict[str, f
         numba is missing (:func:`coursekit.skinning.compiled.unavailable_reason` says so).
     """
     import json
-    from pathlib import Path
 
     from . import compiled
 
     compiled.require()
-    folder = Path(compiled.kernel_cache_dir())
-    cached_before = folder.is_dir() and any(folder.rglob("*.nbi"))
     here = compiled.warm_up()
+    stats = [compiled._kernel(name).stats for name in _METHODS]
+    cached_before = all(sum(st.cache_hits.values()) > 0 and not sum(st.cache_misses.values()) for st in stats)
     out = subprocess.run([sys.executable, "-c", _WARM_CHILD], capture_output=True, text=True, timeout=timeout)
     if out.returncode != 0 or not out.stdout.strip():
         return here, None, cached_before

@@ -235,6 +235,7 @@ def _fk_cases(rng, hidden):
     bent = Pose([[0, 0, 0], [1, 0, 0], [1, 0, 0]], [[np.cos(np.pi / 8), 0, 0, np.sin(np.pi / 8)]] * 3).matrices()
     a = arm(3)
     curl = a.pose("curl").matrices()
+    two_frames = np.stack([a.base_pose.matrices(), curl])
     cases = [
         _fk_case([-1], _random_local(rng, 1), "one node: world = local", "a root's world transform is its local one"),
         _fk_case([-1, 0, 1], Pose([[0, 0, 0], [1, 0, 0], [1, 0, 0]], [[1, 0, 0, 0]] * 3).matrices(),
@@ -247,8 +248,9 @@ def _fk_cases(rng, hidden):
         _fk_case([2, -1, 1], np.stack([bent[2], bent[0], bent[1]]), "the bent chain listed [tip, root, middle], parents [2, -1, 1]"),
         _fk_case([1, 0, -1], _random_local(rng, 3), "nodes 0 and 1 are each other's parent: a cycle",
                  "a cycle has no world matrices: raise a ValueError that names a node on it"),
-        _fk_case(a.hierarchy.parents, np.stack([a.base_pose.matrices(), curl]),
-                 "the 3-link arm, 2 frames at once (base pose, then 'curl'), shape (2, 3, 4, 4)",
+        _fk_case(a.hierarchy.parents, two_frames,
+                 f"the 3-link arm ({len(a.hierarchy)} nodes), 2 frames at once (base pose, then 'curl'), "
+                 f"shape {two_frames.shape}",
                  "local may carry a leading frames axis: solve every frame, and return the shape of local"),
     ]
     for k in range(12 if hidden else 4):

@@ -157,10 +157,10 @@ class BindPoseApp(App):
                                         joint_positions(h, self.skeleton.base_pose)[0], axis=1)))
         c = joint_positions(h, self.skeleton.base_pose)[0]
         self._extent = np.array([c - r, c + r])
-        style = {"description_width": "90px"}
+        style = {"description_width": "120px"}  # "r_shoulder (deg)" whole
         self.sliders = {
             j: W.IntSlider(value=0, min=-180, max=180, step=5, description=f"{j} (deg)", style=style,
-                           continuous_update=True, layout=W.Layout(width="340px"))
+                           continuous_update=True, layout=W.Layout(width="380px"))
             for j in self.joints
         }
         self.show = W.Dropdown(options=["farthest from I", *h.names], value="farthest from I", description="show S of",

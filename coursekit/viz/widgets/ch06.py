@@ -143,7 +143,7 @@ class SkinningApp(App):
         self.joint = W.Dropdown(options=[(names[j], j) for j in joints], value=joint, description="weights of",
                                 style=style, layout=W.Layout(width="260px"))
         self.method = W.ToggleButtons(options=[(_METHOD_LABELS[m], m) for m in self.methods], value=method,
-                                      description="skinning", style={"description_width": "80px", "button_width": "120px"})
+                                      description="skinning", style={"description_width": "80px", "button_width": "150px"})
         self.xray = W.Checkbox(value=False, description="x-ray (see the skeleton)", indent=False)
         self.readout = W.HTML()
         self.image = self.image_widget()
