@@ -699,6 +699,10 @@ class SkinnedScene:
                 from IPython.display import Image
 
                 return Image(data=image_png(self.screenshot(), compress_level=6), format="png")
+            if backend == "trame":
+                # the viewer's toolbar starts folded into one button: open, it covers the top of the
+                # scene (a character's head, the colour bar's title)
+                kwargs["jupyter_kwargs"] = {"collapse_menu": True, **kwargs.get("jupyter_kwargs", {})}
             try:
                 return self.plotter.show(jupyter_backend=backend, **kwargs)
             except Exception as e:  # an interactive backend that cannot start here: a still image instead
