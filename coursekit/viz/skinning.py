@@ -310,19 +310,28 @@ def plot_weight_sums(asset: SkinnedAsset, scale: float, animation=None, time: fl
 
 
 def _grid(n: int, size: float = 3.2, height: float | None = None, key: tuple[float, float] = (0.0, 0.0)):
-    """``n`` 3D panels in a row, with ``key`` inches free at the left (a legend) and at the right (a colour bar)."""
+    """``n`` 3D panels, with ``key`` inches free at the left (a legend) and at the right (a colour bar).
+
+    Up to three panels make one row; more make two rows, so that the figure stays about as wide as a
+    notebook's output (a wider one is scaled down until its labels cannot be read).
+    """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     from .figure import Figure
 
-    width = size * n + key[0] + key[1]
-    fig = Figure(figsize=(width, height or size + 0.3))
+    columns = n if n <= 3 else -(-n // 2)
+    rows = -(-n // columns)
+    row_height = height or size + 0.3
+    width = size * columns + key[0] + key[1]
+    fig = Figure(figsize=(width, row_height * rows))
     FigureCanvasAgg(fig)
     axes = []
     for i in range(n):
+        r, c = divmod(i, columns)
         # explicit panel rectangles: tight_layout cannot see inside 3D axes and clips their labels
-        left = (key[0] + i * size + 0.06 * size) / width
-        axes.append(fig.add_axes((left, 0.03, 0.86 * size / width, 0.86), projection="3d"))
+        left = (key[0] + c * size + 0.06 * size) / width
+        bottom = (rows - 1 - r + 0.03) / rows
+        axes.append(fig.add_axes((left, bottom, 0.86 * size / width, 0.86 / rows), projection="3d"))
     return fig, axes
 
 
