@@ -212,9 +212,9 @@ def test_rig_figures_and_puppet_app():
     np.testing.assert_array_equal(rig.key_poses, puppet().key_poses)  # plot_channel_roles restores the poses
     app = PuppetApp(dpi=20)
     first = app.image.value
-    app.play.value = 4  # 4 ticks of 0.08 s
-    assert app.rig.skeleton_controller.time == pytest.approx(0.32)
-    assert app.time.value == pytest.approx(0.32) and app.image.value != first
+    app.play.value = 4  # 4 ticks of the Play's interval
+    assert app.rig.skeleton_controller.time == pytest.approx(4 * app.interval / 1000)
+    assert app.time.value == pytest.approx(4 * app.interval / 1000) and app.image.value != first
     app.interpolation.value = "step"
     assert app.rig.interpolation == "step"
     app.time.value = 0.6

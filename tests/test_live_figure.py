@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from PIL import Image
 
 from coursekit.errors import ShapeError
-from coursekit.viz.figure import Figure, image_png, png_size
+from coursekit.viz.figure import Figure, figure_png, image_png, png_size, title_text
 from coursekit.viz.widgets.live import LiveFigure
 
 
@@ -87,3 +87,30 @@ def test_a_frame_that_changes_the_background_redraws_it():
     assert not np.array_equal(a, b)
     live.frame(lambda: _curve(ax, 0.0))
     assert live.full_draws == 3  # unchanged background: no full draw
+
+
+@pytest.mark.parametrize("top", [None, "ticks"])
+@pytest.mark.parametrize("kwargs", [{}, {"fontsize": 9}, {"fontsize": 12, "color": "tab:red"}])
+def test_title_text_draws_what_set_title_draws(top, kwargs):
+    """A title written as an artist of its own looks exactly like the axes' title, where the axes moves
+    its title up past tick labels on top too; and a frame can change it without a full redraw."""
+    images = []
+    for ours in (False, True):
+        fig = Figure(figsize=(3.0, 2.2))
+        ax = fig.add_subplot()
+        fig.subplots_adjust(top=0.75)
+        if top:
+            ax.xaxis.tick_top()
+        if ours:
+            if top:  # the axes moves only a title with text: a transparent stand-in gets it moved
+                ax.set_title("frame 3: offset (0.75, 0.5)", alpha=0.0, **kwargs)
+            title_text(ax, "frame 3: offset (0.75, 0.5)", **kwargs)
+        else:
+            ax.set_title("frame 3: offset (0.75, 0.5)", **kwargs)
+        images.append(pixels(figure_png(fig, dpi=80)))
+    assert np.array_equal(images[0], images[1])
+    fig, ax = _canvas()
+    live = LiveFigure(fig, dpi=50)
+    for k in range(3):
+        live.frame(lambda k=k: (_curve(ax, 0.0), title_text(ax, f"step {k}")))
+    assert live.full_draws == 1

@@ -136,6 +136,18 @@ def test_app_constructs_headless_and_redraws_once_per_change(chapter):
     assert app.errors == []
 
 
+def _looks_like_figure(png: bytes, fig, dpi: int = 160) -> bool:
+    """The app's frame (a LiveFigure: its artists blitted over a cached background) shows ``fig`` drawn from scratch.
+
+    Not byte for byte (another PNG writer; a frame's artists go over the background, so where they
+    cross a spine or a legend they are on top): at most 0.02 % of the pixels differ by more than 2
+    levels (these states differ in none; one point further along the path differs in 2 %).
+    """
+    a = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=int)
+    b = np.asarray(Image.open(io.BytesIO(figure_png(fig, dpi=dpi))).convert("RGB"), dtype=int)
+    return a.shape == b.shape and (np.abs(a - b).max(axis=2) > 2).mean() <= 0.0002
+
+
 def test_ik_app_solves_with_every_solver_and_reports_the_picked_one():
     app = ck.viz.widgets.ch07.ik_app()
     assert set(app.results) == set(ck.ik.METHODS) and app.status.value.startswith("<b>dls</b>: converged=True")
@@ -149,7 +161,7 @@ def test_ik_app_solves_with_every_solver_and_reports_the_picked_one():
     np.testing.assert_array_equal(app.results["ccd"].angles, expected.angles)
     # the figure it shows is ik_figure's for that state, drawn the same way
     fig = ck.viz.widgets.ch07.ik_figure(app.free, target, app.results, "ccd")
-    assert figure_png(fig, dpi=160) == app.image.value
+    assert _looks_like_figure(app.image.value, fig)
 
 
 def test_path_app_draws_the_slider_point_and_retraces_on_a_new_solver():
@@ -161,7 +173,7 @@ def test_path_app_draws_the_slider_point_and_retraces_on_a_new_solver():
     app.frame.value = 120
     assert app.redraws.count == n + 1
     direct = ck.viz.widgets.ch07.path_figure(app.chain, app.path, app.trace, 119, app.pen_down)
-    assert figure_png(direct, dpi=160) == app.image.value
+    assert _looks_like_figure(app.image.value, direct)
     app.solver.value = "fabrik"  # one re-trace, one redraw
     assert app.redraws.count == n + 2 and app.info.value.startswith("fabrik:")
     again = ck.ik.trace_path(app.chain, app.path, method="fabrik")
@@ -170,27 +182,29 @@ def test_path_app_draws_the_slider_point_and_retraces_on_a_new_solver():
 
 def test_path_app_plays_through_its_player():
     app = ck.viz.widgets.ch07.path_app(points=200)
-    assert isinstance(app.player, base.Player) and app.play is app.player.play and app.player.interval == 60
+    assert isinstance(app.player, base.Player) and app.play is app.player.play and app.player.interval == 50
+    # 160 points a second (the word of 1210 points in 7.6 s), about the 10 points per 60 ms it was
+    assert app.points_per_tick / app.player.dt == 160
     step = app.points_per_tick
     n = app.redraws.count
 
     def shown(point):  # the figure at a 1-based point, drawn as the app draws it
-        return figure_png(ck.viz.widgets.ch07.path_figure(app.chain, app.path, app.trace, point - 1, app.pen_down), dpi=160)
+        return ck.viz.widgets.ch07.path_figure(app.chain, app.path, app.trace, point - 1, app.pen_down)
 
     app.player.tick(3)  # three ticks that arrived together: three steps along the path, one frame
     assert app.frame.value == 1 + 3 * step and app.redraws.count == n + 1  # the slider moved without a draw of its own
-    assert app.image.value == shown(1 + 3 * step)
+    assert _looks_like_figure(app.image.value, shown(1 + 3 * step))
     app.play.playing = True
     app.player.tick(1000)  # far past the end: stops on the last point
     assert app.frame.value == 200 and not app.play.playing and app.redraws.count == n + 2
-    assert app.image.value == shown(200)
+    assert _looks_like_figure(app.image.value, shown(200))
     app.play.value = 0  # the stop button: back to 0 moves nothing, draws nothing
     assert app.frame.value == 200 and app.redraws.count == n + 2
     app.player.tick(1)  # Play after the end writes the word again from the first point
     assert app.frame.value == 1 + step and app.redraws.count == n + 3 and app.player.ticks == 1004
     app.frame.value = 150  # the slider still seeks, and Play goes on from there
     app.player.tick(2)
-    assert app.frame.value == 150 + 2 * step and app.image.value == shown(150 + 2 * step)
+    assert app.frame.value == 150 + 2 * step and _looks_like_figure(app.image.value, shown(150 + 2 * step))
     assert app.errors == []
 
 
@@ -212,9 +226,10 @@ def test_path_app_ticks_during_a_slow_draw_collapse_into_one_more_frame():
     gate.release.set()
     assert app.wait(TIMEOUT) and app.errors == []
     assert app.redraws.count - 1 <= 2 and gate.most_active == 1  # skipped, not queued
-    assert gate.drawn[-1] == 131
-    direct = ck.viz.widgets.ch07.path_figure(app.chain, app.path, app.trace, 130, app.pen_down)
-    assert app.image.value == figure_png(direct, dpi=160)
+    last = 1 + 13 * app.points_per_tick
+    assert gate.drawn[-1] == last
+    direct = ck.viz.widgets.ch07.path_figure(app.chain, app.path, app.trace, last - 1, app.pen_down)
+    assert _looks_like_figure(app.image.value, direct)
 
 
 def test_tube_app_poses_the_leg_it_draws():
@@ -514,12 +529,14 @@ def test_puppet_player_moves_every_controller():
 def test_candy_player_stops_at_the_end_of_the_range_and_starts_over():
     app = ck.viz.widgets.ch09.candy_wrapper_app(degrees=340.0, backend="matplotlib")
     app.play.playing = True
+    # 20 ticks a second, a slider step of 2 degrees each: 40 degrees a second, about the 5 degrees per 120 ms it was
+    assert app.player.interval == 50 and app.angle.step == 2.0
     app.player.tick(1)
-    assert app.angle.value == 345.0
+    assert app.angle.value == 342.0
     app.player.tick(10)
     assert app.angle.value == 360.0 and not app.play.playing
     app.player.tick(1)
-    assert app.angle.value == 5.0  # played to the end before: from the start again
+    assert app.angle.value == 2.0  # played to the end before: from the start again
 
 
 # --------------------------------------------------------------------------------------------------

@@ -216,7 +216,7 @@ class GodotScene:
                     rot[track.node] = np.radians(v)
                 else:
                     channels[track.path][track.node] = v
-        return np.array([_trs2d(pos[j], rot[j], scl[j]) for j in range(len(self.bones))])
+        return pose2d_matrices(np.concatenate([pos, rot[:, None], scl], axis=1)).reshape(-1, 4, 4)
 
     def pose_world(self, animation: str | None = None, time: float = 0.0) -> np.ndarray:
         """``(n, 4, 4)`` K, world transforms of the (animated) pose."""
@@ -226,13 +226,15 @@ class GodotScene:
         """``(n, 4, 4)`` S = K B for every bone."""
         return self.pose_world(animation, time) @ self.bind_matrices()
 
-    def part_vertices(self, part: int | str, animation: str | None = None, time: float = 0.0) -> np.ndarray:
+    def part_vertices(self, part: int | str, animation: str | None = None, time: float = 0.0,
+                      S: np.ndarray | None = None) -> np.ndarray:
         r"""``(v, 2)`` a part's vertices in the pose, :math:`v' = \sum_b w_b\,S_b\,v` (2D linear blend skinning).
 
-        Vertices without any weight keep their rest position.
+        Vertices without any weight keep their rest position. ``S``, if given, is
+        :meth:`skin_matrices` of the pose, made once for all the parts of a frame.
         """
         p = self._part(part)
-        S = self.skin_matrices(animation, time)
+        S = self.skin_matrices(animation, time) if S is None else S
         v = p.rest_vertices()
         vh = np.concatenate([v, np.zeros((len(v), 1)), np.ones((len(v), 1))], axis=1)
         moved = np.einsum("bij,vj->vbi", S, vh)[..., :2]  # (v, b, 2)

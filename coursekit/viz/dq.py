@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 
+from ..errors import ShapeError
 from ..numbers.finite_difference import finite_difference_errors
 from ..skinning import measure as _measure
 from ..skinning.measure import CandyMeasure, candy_skinned, joint_skin, mesh_volume, outward_faces
@@ -31,9 +32,13 @@ __all__ = [
     "candy_measure",
     "ring_twist_angles",
     "plot_candy_sweep",
+    "draw_candy_sweep",
+    "draw_candy_mark",
     "plot_bend_profile",
     "plot_twist_flip",
     "plot_candy_meshes",
+    "candy_meshes_axes",
+    "draw_candy_meshes",
     "show_candy",
     "plot_complex_rotation",
     "finite_difference_errors",
@@ -107,6 +112,8 @@ def plot_candy_sweep(measure: CandyMeasure | None = None, mark: float | None = N
     Returns
     -------
     matplotlib.figure.Figure
+        Its two axes are the radius and the volume panel (a widget draws this figure without ``mark``
+        once and adds :func:`draw_candy_mark` to ``fig.axes`` in each frame).
     """
     plt = _plt()
     m = candy_measure() if measure is None else measure
@@ -114,29 +121,83 @@ def plot_candy_sweep(measure: CandyMeasure | None = None, mark: float | None = N
         fig = plt.figure(figsize=(9, 3.4))
     else:
         fig.clear()
-    ax1, ax2 = fig.subplots(1, 2)
+    axes = fig.subplots(1, 2)
+    draw_candy_sweep(axes, m)
+    fig.suptitle(f"Candy wrapper: {'twist' if m.motion == 'twist' else 'bend'}ing the child bone, LBS against DQS")
+    fig.tight_layout()
+    if mark is not None:
+        draw_candy_mark(axes, mark)
+    return fig
+
+
+def draw_candy_sweep(axes, measure: CandyMeasure) -> list:
+    """Draw the radius (``axes[0]``) and the volume (``axes[1]``) against the angle, LBS against DQS; the lines.
+
+    Parameters
+    ----------
+    axes : (Axes, Axes)
+    measure : CandyMeasure
+
+    Returns
+    -------
+    list of matplotlib.lines.Line2D
+    """
+    m = measure
+    ax1, ax2 = axes
     word = "twist" if m.motion == "twist" else "bend"
-    ax1.plot(m.degrees, m.lbs_radius, "C3-", label="LBS")
-    ax1.plot(m.degrees, m.dqs_radius, "C0-", label="DQS")
+    lines = ax1.plot(m.degrees, m.lbs_radius, "C3-", label="LBS") + ax1.plot(m.degrees, m.dqs_radius, "C0-", label="DQS")
     if m.motion == "twist":
-        ax1.plot(m.degrees, np.abs(np.cos(np.radians(m.degrees) / 2)), "k:", label=r"$|\cos(\theta/2)|$")
+        lines += ax1.plot(m.degrees, np.abs(np.cos(np.radians(m.degrees) / 2)), "k:", label=r"$|\cos(\theta/2)|$")
     ax1.set_xlabel(f"{word} of the child bone (degrees)")
     ax1.set_ylabel("middle ring radius / rest radius")
     ax1.set_ylim(-0.05, 1.2)
     ax1.legend(loc="lower left")
-    ax2.plot(m.degrees, m.lbs_volume, "C3-", label="LBS")
-    ax2.plot(m.degrees, m.dqs_volume, "C0-", label="DQS")
+    lines += ax2.plot(m.degrees, m.lbs_volume, "C3-", label="LBS") + ax2.plot(m.degrees, m.dqs_volume, "C0-", label="DQS")
     ax2.set_xlabel(f"{word} of the child bone (degrees)")
     ax2.set_ylabel("volume / rest volume")
     ax2.set_ylim(min(0.0, float(np.nanmin(m.lbs_volume))) - 0.05, 1.2)
     ax2.legend(loc="lower left")
-    for ax in (ax1, ax2):
+    for ax in axes:
         ax.grid(alpha=0.3)
-        if mark is not None:
-            ax.axvline(mark, color="0.5", lw=1)
-    fig.suptitle(f"Candy wrapper: {word}ing the child bone, LBS against DQS")
-    fig.tight_layout()
-    return fig
+    return lines
+
+
+def draw_candy_mark(axes, degrees: float, gaps=None) -> list:
+    """A vertical line at ``degrees`` in each of ``axes`` (the slider's angle on :func:`plot_candy_sweep`); the lines.
+
+    Parameters
+    ----------
+    axes : sequence of Axes
+    degrees : float
+    gaps : sequence of sequences of (float, float, float, float), optional
+        Per axes, boxes ``(x0, x1, y0, y1)`` that the line passes behind: ``x0, x1`` in data units,
+        ``y0, y1`` in axes fractions. Where ``x0 <= degrees <= x1`` the line leaves out ``[y0, y1]``.
+        A widget that draws the line over a cached figure, whose legends and spines are already
+        drawn, passes their boxes so that the line stays behind them; a figure drawn in one go has no
+        need to (its legends and spines are drawn after the line).
+
+    Returns
+    -------
+    list of matplotlib.lines.Line2D
+        One per axes, or more where a gap splits the line.
+
+    Raises
+    ------
+    ShapeError
+        If ``gaps`` does not give one list of boxes per axes.
+    """
+    gaps = [()] * len(axes) if gaps is None else gaps
+    if len(gaps) != len(axes):
+        raise ShapeError(f"draw_candy_mark: {len(gaps)} lists of gaps for {len(axes)} axes; give one list (maybe empty) per axes")
+    lines = []
+    for ax, boxes in zip(axes, gaps, strict=True):
+        spans = sorted((y0, y1) for x0, x1, y0, y1 in boxes if x0 <= degrees <= x1)
+        start = 0.0
+        for y0, y1 in [*spans, (1.0, 1.0)]:
+            if y0 > start:
+                lines.append(ax.axvline(degrees, ymin=start, ymax=min(y0, 1.0), color="0.5", lw=1))
+            start = max(start, y1)
+    return lines
 
 
 def plot_bend_profile(measure: CandyMeasure | None = None, fig=None):
@@ -314,18 +375,35 @@ def plot_candy_meshes(degrees: float = 180.0, motion: str = "twist", asset=None,
     matplotlib.figure.Figure
     """
     plt = _plt()
+    fig = plt.figure(figsize=(9, 3.6)) if fig is None else fig
+    draw_candy_meshes(candy_meshes_axes(fig), degrees, motion, asset)
+    return fig
+
+
+def candy_meshes_axes(fig) -> list:
+    """The two empty 3D panels of :func:`plot_candy_meshes`, side by side in ``fig`` (cleared); the axes."""
+    fig.clear()
+    axes = [fig.add_subplot(1, 2, k + 1, projection="3d") for k in range(2)]
+    fig.subplots_adjust(left=0.0, right=1.0, bottom=0.0, top=0.92, wspace=0.0)
+    return axes
+
+
+def draw_candy_meshes(axes, degrees: float = 180.0, motion: str = "twist", asset=None) -> list:
+    """Draw the striped cylinder skinned with LBS into ``axes[0]`` and with DQS into ``axes[1]`` (3D axes); the meshes.
+
+    Both axes get the same limits, the two meshes' bounding box, and a title naming the method and the angle.
+
+    Returns
+    -------
+    list of mpl_toolkits.mplot3d.art3d.Poly3DCollection
+    """
     asset = candy_tube(rings_per_bone=8, segments=24) if asset is None else asset
     L, D, F = candy_skinned(asset, degrees, motion)
     rest = np.asarray(asset.primitives[0].positions, dtype=float)
-    fig = plt.figure(figsize=(9, 3.6)) if fig is None else fig
-    fig.clear()
     both = np.vstack([L, D])
     lo, hi = both.min(axis=0) - 0.05, both.max(axis=0) + 0.05
-    for k, (X, name) in enumerate(((L, "LBS"), (D, "DQS"))):
-        ax = fig.add_subplot(1, 2, k + 1, projection="3d")
-        _draw_striped(ax, X, F, rest, candy_stripes, f"{name}, {motion} {degrees:.0f}°", lo, hi)
-    fig.subplots_adjust(left=0.0, right=1.0, bottom=0.0, top=0.92, wspace=0.0)
-    return fig
+    return [_draw_striped(ax, X, F, rest, candy_stripes, f"{name}, {motion} {degrees:.0f}°", lo, hi)
+            for ax, X, name in zip(axes, (L, D), ("LBS", "DQS"), strict=True)]
 
 
 def show_candy(degrees: float = 180.0, motion: str = "twist", asset=None, window_size=(900, 360), show: bool = True):

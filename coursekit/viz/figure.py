@@ -17,10 +17,11 @@ import zlib
 
 import numpy as np
 from matplotlib.figure import Figure as _MplFigure
+from matplotlib.text import Text
 
 from ..errors import ShapeError
 
-__all__ = ["Figure", "figure_png", "image_png", "png_size", "PNG_SIGNATURE"]
+__all__ = ["Figure", "TitleText", "figure_png", "image_png", "png_size", "title_text", "PNG_SIGNATURE"]
 
 #: The eight bytes every PNG file starts with.
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -39,6 +40,35 @@ class Figure(_MplFigure):
 
     def _repr_png_(self) -> bytes:
         return figure_png(self, dpi=self.png_dpi, tight=self.png_tight)
+
+
+class TitleText(Text):
+    """A text drawn where an axes' title is: the title's place, font, colour and alignment, as an artist of its own.
+
+    A :class:`~coursekit.viz.widgets.live.LiveFigure` redraws its whole background when an axes'
+    title changes; a title that changes on every frame is written with this instead (see
+    :func:`title_text`). It takes the title's position when it draws, because the axes moves its
+    title (up past top tick labels, a 3D panel's decorations) only in a full draw, and only a title
+    that has text: where it must be moved, give the axes a transparent stand-in title of the same
+    size (``ax.set_title(longest_text, alpha=0)``).
+    """
+
+    def __init__(self, ax, text: str, **kwargs):
+        title = ax.title
+        super().__init__(*title.get_position(), text, transform=title.get_transform(), ha=title.get_ha(),
+                         va=title.get_va(), fontproperties=title.get_fontproperties(), color=title.get_color(),
+                         clip_on=False)
+        self._title = title
+        self.update(kwargs)
+
+    def draw(self, renderer):
+        self.set_position(self._title.get_position())
+        super().draw(renderer)
+
+
+def title_text(ax, text: str, **kwargs) -> TitleText:
+    """Write ``text`` where ``ax.set_title(text, **kwargs)`` would, as a :class:`TitleText` added to ``ax``; returns it."""
+    return ax.add_artist(TitleText(ax, text, **kwargs))
 
 
 def figure_png(fig: _MplFigure, dpi: int = 80, tight: bool = False) -> bytes:

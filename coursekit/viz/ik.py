@@ -15,8 +15,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import IKError
+
 __all__ = [
     "plot_chain",
+    "draw_poses",
     "plot_iterations",
     "plot_error_curves",
     "plot_two_bone",
@@ -78,7 +81,7 @@ def plot_chain(chain, angles, ax=None, color="k", alpha=1.0, limits=True, lw=2.5
         r = 0.45 * min(chain.lengths)
         for i, (lo, hi) in enumerate(chain.limits):
             lo, hi = max(lo, -np.pi), min(hi, np.pi)
-            ax.add_patch(Wedge(P[i], r, np.degrees(phi[i] + lo), np.degrees(phi[i] + hi), facecolor=LIMIT_COLOR,
+            ax.add_artist(Wedge(P[i], r, np.degrees(phi[i] + lo), np.degrees(phi[i] + hi), facecolor=LIMIT_COLOR,
                                alpha=0.3 * alpha, edgecolor=LIMIT_COLOR, lw=1.0, zorder=0,
                                label="joint limits" if i == 0 else None))
     ax.set_aspect("equal")
@@ -86,46 +89,141 @@ def plot_chain(chain, angles, ax=None, color="k", alpha=1.0, limits=True, lw=2.5
     return ax
 
 
+def draw_poses(ax, chain, angles, color="k", alpha=1.0, lw: float = 1.0, ms: float = 4.0, zorder: float = 2,
+               levels: int = 8) -> list:
+    """Draw many poses of a planar chain at once: the links as one line collection, the joints in a few marker lines.
+
+    The look of :func:`plot_chain` without the limit wedges (round caps and joins, dots of diameter
+    ``ms`` points), in a handful of artists however many poses there are, so that a figure with
+    hundreds of faded iterations stays cheap to draw. Each pose's links get its own opacity; the
+    joints are grouped by opacity rounded to ``levels`` steps (one marker line per step: a marker
+    line is stamped, a scatter of differently coloured dots is drawn dot by dot, ten times slower).
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+    chain : PlanarChain
+    angles : (k, n) float
+        Relative joint angles of the k poses, radians.
+    color : matplotlib colour
+    alpha : float or (k,) float
+        Opacity of each pose, in (0, 1].
+    lw, ms : float
+        Link width and joint dot diameter, points.
+    levels : int
+        Opacity steps of the joints.
+
+    Returns
+    -------
+    list of matplotlib artists
+        The links' ``LineCollection``, then one ``Line2D`` of joint markers per opacity step used.
+    """
+    from matplotlib.collections import LineCollection
+    from matplotlib.colors import to_rgba
+    from matplotlib.lines import Line2D
+
+    P = chain.joint_positions(np.atleast_2d(np.asarray(angles, dtype=float)))
+    a = np.broadcast_to(np.asarray(alpha, dtype=float), len(P))
+    rgba = np.tile(to_rgba(color), (len(P), 1))
+    rgba[:, 3] = a
+    links = LineCollection(P, colors=rgba, linewidths=lw, capstyle="round", joinstyle="round", zorder=zorder)
+    ax.add_collection(links, autolim=False)
+    out: list = [links]
+    step = np.maximum(np.ceil(a * levels), 1)  # step k holds opacities in ((k-1)/levels, k/levels], drawn at the mean
+    for k in np.unique(step):
+        J = P[step == k, :-1].reshape(-1, 2)
+        dots = Line2D(J[:, 0], J[:, 1], ls="none", marker="o", ms=ms, color=color, alpha=float(a[step == k].mean()),
+                      zorder=zorder)
+        out.append(ax.add_line(dots))
+    return out
+
+
+def _iteration_axes(ax, chain) -> None:
+    """What :func:`plot_iterations` shows whatever the result: the reach circle, the limits, the labels, the legend."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Circle, Patch
+
+    R = chain.reach
+    ax.add_patch(Circle((0, 0), R, fill=False, ls=":", color="0.6"))
+    ax.set_xlim(-1.1 * R, 1.1 * R)
+    ax.set_ylim(-1.1 * R, 1.1 * R)
+    ax.set_aspect("equal")
+    _label_xy(ax)
+    # proxies: the legend does not depend on the result, so an app draws it once, in the background
+    handles = [Line2D([], [], ls="none", marker="x", color="C3", ms=10, mew=2, label="target")]
+    if chain.limits is not None:
+        handles.insert(0, Patch(facecolor=LIMIT_COLOR, edgecolor=LIMIT_COLOR, alpha=0.3, lw=1.0, label="joint limits"))
+    ax.legend(handles=handles, loc="lower left", fontsize=8)
+
+
+def _iteration_title(result) -> str:
+    return f"{len(result.history) - 1} iterations, error {result.error:.2g}"
+
+
+def _draw_iterations(ax, chain, result, target, color="C0", every=1) -> None:
+    """The chain after each recorded iteration (faded, in a few artists), the last one solid with its
+    limit wedges, and the target."""
+    H = result.history
+    if H is None:
+        raise IKError("plot_iterations: the result has no history; solve with record=True")
+    idx = list(range(0, len(H), max(1, every)))
+    if idx[-1] != len(H) - 1:
+        idx.append(len(H) - 1)
+    alpha = 0.12 + 0.88 * np.arange(1, len(idx) + 1) / len(idx)
+    if len(idx) > 1:
+        draw_poses(ax, chain, np.asarray(H)[idx[:-1]], color=color, alpha=alpha[:-1], lw=1.0)
+    plot_chain(chain, H[idx[-1]], ax=ax, color=color, alpha=1.0, limits=True, lw=2.5)
+    t = np.asarray(target, dtype=float)
+    ax.plot(t[0], t[1], "x", color="C3", ms=10, mew=2)
+
+
 def plot_iterations(chain, result, target, ax=None, color="C0", every=1, title=None):
     """The chain after each iteration of ``result`` (solved with ``record=True``), faded from light
     (first) to solid (last), and the target."""
     ax = _ax(ax)
-    H = result.history
-    if H is None:
-        raise ValueError("plot_iterations needs a result solved with record=True")
-    idx = list(range(0, len(H), max(1, every)))
-    if idx[-1] != len(H) - 1:
-        idx.append(len(H) - 1)
-    for k, i in enumerate(idx):
-        a = 0.12 + 0.88 * (k + 1) / len(idx)
-        plot_chain(chain, H[i], ax=ax, color=color, alpha=a, limits=(i == idx[-1]), lw=1.0 if i != idx[-1] else 2.5)
-    t = np.asarray(target, dtype=float)
-    ax.plot(t[0], t[1], "x", color="C3", ms=10, mew=2, label="target")
-    R = chain.reach
-    ax.add_patch(__import__("matplotlib.patches", fromlist=["Circle"]).Circle((0, 0), R, fill=False, ls=":", color="0.6"))
-    ax.set_xlim(-1.1 * R, 1.1 * R)
-    ax.set_ylim(-1.1 * R, 1.1 * R)
-    ax.set_title(title or f"{len(H) - 1} iterations, error {result.error:.2g}")
-    ax.legend(loc="lower left", fontsize=8)
-    _label_xy(ax)
+    _iteration_axes(ax, chain)
+    _draw_iterations(ax, chain, result, target, color, every)
+    ax.set_title(title or _iteration_title(result))
     return ax
+
+
+def _error_axes(ax, tol: float | None = 1e-6) -> None:
+    """What :func:`plot_error_curves` shows whatever the results: a log scale, the tolerance, the labels."""
+    from matplotlib.ticker import LogFormatter
+
+    ax.set_yscale("log")
+    if tol:
+        ax.axhline(tol, color="0.5", ls="--", lw=1)
+    # plain "1e-06" labels: no mathtext needed to draw the ticks
+    ax.yaxis.set_major_formatter(LogFormatter(labelOnlyBase=True))
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("end effector error")
+
+
+#: Errors below this are drawn at it (a log axis cannot show 0).
+ERROR_FLOOR = 1e-17
+
+
+def _draw_error_curves(ax, results: dict, floor: float = ERROR_FLOOR) -> None:
+    for name, r in results.items():
+        e = np.maximum(np.asarray(r.errors), floor)
+        ax.plot(np.arange(len(e)), e, "-o", ms=2.5, color=COLORS.get(name), label=f"{name} ({len(e) - 1})")
+
+
+def _error_legend(ax, names, **kwargs):
+    """A legend of solver names alone (proxies; no iteration counts), which an app draws once, in the background."""
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], ls="-", marker="o", ms=2.5, color=COLORS.get(n), label=n) for n in names]
+    return ax.legend(handles=handles, fontsize=8, **kwargs)
 
 
 def plot_error_curves(results: dict, ax=None, tol: float | None = 1e-6):
     """Error per iteration, log scale, one line per method: ``results`` maps a name to an IKResult
     solved with ``record=True``."""
     ax = _ax(ax, (5, 3.5))
-    for name, r in results.items():
-        e = np.maximum(np.asarray(r.errors), 1e-17)
-        ax.semilogy(np.arange(len(e)), e, "-o", ms=2.5, color=COLORS.get(name), label=f"{name} ({len(e) - 1})")
-    if tol:
-        ax.axhline(tol, color="0.5", ls="--", lw=1)
-    from matplotlib.ticker import LogFormatter
-
-    # plain "1e-06" labels: no mathtext needed to draw the ticks
-    ax.yaxis.set_major_formatter(LogFormatter(labelOnlyBase=True))
-    ax.set_xlabel("iteration")
-    ax.set_ylabel("end effector error")
+    _error_axes(ax, tol)
+    _draw_error_curves(ax, results)
     ax.legend(fontsize=8)
     return ax
 
@@ -168,36 +266,66 @@ def plot_path_trace(chain, path, trace, frame=None, ax=None, ghosts=8, pen_down=
         them faint and dotted, so the word reads as letters. Without it the whole path is one line.
     """
     ax = _ax(ax, (8, 5))
+    k = len(path) - 1 if frame is None else int(frame)
+    _path_axes(ax, path, pen_down)
+    _draw_path_trace(ax, chain, path, trace, k, ghosts, pen_down)
+    ax.set_title(_path_title(trace, k, len(path)))
+    return ax
+
+
+def _ink(path, pen_down) -> np.ndarray:
+    return np.ones(len(path), dtype=bool) if pen_down is None else np.asarray(pen_down, dtype=bool)
+
+
+def _pieces(Q, mask):
+    # the samples where mask holds, as lines split by NaN (a NaN breaks a matplotlib line)
+    Q = np.array(Q, dtype=float)
+    Q[~mask] = np.nan
+    return Q[:, 0], Q[:, 1]
+
+
+def _path_axes(ax, path, pen_down) -> None:
+    """What :func:`plot_path_trace` shows at every point of the path: the word (strokes and pen moves), the labels, the legend."""
+    from matplotlib.lines import Line2D
+
     P = np.asarray(path)
-    k = len(P) - 1 if frame is None else int(frame)
-    ink = np.ones(len(P), dtype=bool) if pen_down is None else np.asarray(pen_down, dtype=bool)
-
-    def pieces(Q, mask):
-        # the samples where mask holds, as lines split by NaN (a NaN breaks a matplotlib line)
-        Q = np.array(Q, dtype=float)
-        Q[~mask] = np.nan
-        return Q[:, 0], Q[:, 1]
-
-    ax.plot(*pieces(P, ink), "-", color="0.75", lw=3, solid_capstyle="round", label="the word's strokes")
+    ink = _ink(P, pen_down)
+    ax.plot(*_pieces(P, ink), "-", color="0.75", lw=3, solid_capstyle="round", label="the word's strokes")
     if not ink.all():
-        ax.plot(*pieces(P, ~ink), ":", color="0.7", lw=1, label="pen moves between strokes")
-    ee = chain.end_effector(trace.angles[: k + 1])
-    ax.plot(*pieces(ee, ink[: k + 1]), "-", color="C0", lw=2, solid_capstyle="round", label="end effector so far")
-    if not ink.all():
-        ax.plot(*pieces(ee, ~ink[: k + 1]), ":", color="C0", lw=1)
-    for g in np.linspace(0, k, ghosts + 1)[:-1].astype(int):
-        plot_chain(chain, trace.angles[g], ax=ax, color="0.6", alpha=0.25, lw=1)
-    plot_chain(chain, trace.angles[k], ax=ax, color="k")
+        ax.plot(*_pieces(P, ~ink), ":", color="0.7", lw=1, label="pen moves between strokes")
+    _label_xy(ax)
+    # the end effector's track is drawn later (it grows point by point): a proxy for it, so the
+    # legend is complete now and an app draws it once, in the background
+    handles = [*ax.get_lines(), Line2D([], [], color="C0", lw=2, solid_capstyle="round", label="end effector so far")]
+    ax.legend(handles=handles, loc="lower left", fontsize=8)
+
+
+def _path_title(trace, k: int, points: int) -> str:
+    return f"point {k + 1} of {points}, error {trace.errors[k]:.1e}"
+
+
+def _path_limits(chain, path, trace) -> tuple[np.ndarray, np.ndarray]:
     # frame the word and every pose of the arm along it, not the whole reach
     J = chain.joint_positions(trace.angles).reshape(-1, 2)
-    lo = np.minimum(J.min(axis=0), P.min(axis=0)) - 0.15
-    hi = np.maximum(J.max(axis=0), P.max(axis=0)) + 0.15
+    P = np.asarray(path)
+    return np.minimum(J.min(axis=0), P.min(axis=0)) - 0.15, np.maximum(J.max(axis=0), P.max(axis=0)) + 0.15
+
+
+def _draw_path_trace(ax, chain, path, trace, k: int, ghosts: int = 8, pen_down=None, limits=None) -> None:
+    """The end effector's track up to point ``k``, faded earlier poses, the arm at ``k`` and the view.
+
+    ``limits``: :func:`_path_limits` of this trace, if already known (they depend on the trace only).
+    """
+    ink = _ink(path, pen_down)
+    ee = chain.end_effector(trace.angles[: k + 1])
+    ax.plot(*_pieces(ee, ink[: k + 1]), "-", color="C0", lw=2, solid_capstyle="round")
+    if not ink.all():
+        ax.plot(*_pieces(ee, ~ink[: k + 1]), ":", color="C0", lw=1)
+    draw_poses(ax, chain, trace.angles[np.linspace(0, k, ghosts + 1)[:-1].astype(int)], color="0.6", alpha=0.25)
+    plot_chain(chain, trace.angles[k], ax=ax, color="k")
+    lo, hi = _path_limits(chain, path, trace) if limits is None else limits
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
-    ax.legend(loc="lower left", fontsize=8)
-    ax.set_title(f"point {k + 1} of {len(P)}, error {trace.errors[k]:.1e}")
-    _label_xy(ax)
-    return ax
 
 
 def ik_skinned_tube(target, pole=(0.0, 0.0, 1.0), asset=None):
@@ -344,7 +472,6 @@ def plot_fabrik_passes(chain, angles, target, iterations: int = 2):
     -------
     Figure
     """
-    from ..errors import IKError
     from ..ik import fabrik_passes
 
     if iterations not in (1, 2, 3):

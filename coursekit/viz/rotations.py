@@ -31,7 +31,7 @@ from ..transforms import (
     quat_slerp,
     quat_to_matrix,
 )
-from .figure import Figure
+from .figure import Figure, title_text
 
 __all__ = [
     "AXIS_COLORS",
@@ -51,10 +51,12 @@ AXIS_COLORS = ("tab:red", "tab:green", "tab:blue")
 _IMAGE_COLOR = "tab:purple"
 
 
-def _angles3(angles: ArrayLike) -> np.ndarray:
+def _angles3(angles: ArrayLike, batched: bool = False) -> np.ndarray:
     a = np.asarray(angles, dtype=np.float64)
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
-        raise ShapeError(f"angles: expected three finite Euler angles (alpha, beta, gamma) in radians, got {np.asarray(angles).tolist()}")
+    if (a.shape[-1:] != (3,) if batched else a.shape != (3,)) or not np.all(np.isfinite(a)):
+        shape = ", shape (..., 3)" if batched else ""
+        got = a.tolist() if a.size <= 12 else f"shape {a.shape} with {int(np.sum(~np.isfinite(a)))} non-finite"
+        raise ShapeError(f"angles: expected three finite Euler angles (alpha, beta, gamma) in radians{shape}, got {got}")
     return a
 
 
@@ -75,18 +77,20 @@ def gimbal_axes(angles: ArrayLike) -> np.ndarray:
 
     Parameters
     ----------
-    angles : (3,) float
+    angles : (..., 3) float
         :math:`(\alpha, \beta, \gamma)` in radians, about x, y, z.
 
     Returns
     -------
-    axes : (3, 3) float
+    axes : (..., 3, 3) float
         Columns: outer (z), middle (y), inner (x) axis, unit vectors in world coordinates.
     """
-    alpha, beta, gamma = _angles3(angles)
+    a = _angles3(angles, batched=True)
+    beta, gamma = a[..., 1], a[..., 2]
     rz = quat_to_matrix(quat_from_axis_angle([0.0, 0.0, 1.0], gamma))
     ry = quat_to_matrix(quat_from_axis_angle([0.0, 1.0, 0.0], beta))
-    return np.stack([np.array([0.0, 0.0, 1.0]), rz[:, 1], (rz @ ry)[:, 0]], axis=1)
+    outer = np.broadcast_to([0.0, 0.0, 1.0], rz.shape[:-1])
+    return np.stack([outer, rz[..., :, 1], (rz @ ry)[..., :, 0]], axis=-1)
 
 
 def interpolation_speeds(a: ArrayLike, b: ArrayLike, samples: int = 401) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -202,37 +206,60 @@ def _circle(normal: np.ndarray, radius: float, n: int = 97) -> np.ndarray:
     return radius * (np.outer(np.cos(s), u) + np.outer(np.sin(s), v))
 
 
+#: The gimbal's rings from the outside in: legend label, colour, radius, line width.
+_RINGS = (
+    ("outer ring, about z (gamma)", AXIS_COLORS[2], 1.0, 4.0),
+    ("middle ring, about y (beta)", AXIS_COLORS[1], 0.82, 3.4),
+    ("inner ring, about x (alpha)", AXIS_COLORS[0], 0.64, 2.8),
+)
+
+
 def draw_gimbal(ax, angles: ArrayLike) -> list:
     r"""Draw the three rings of Euler order ``"xyz"`` and the object they carry, on 3D axes.
 
     Each ring is drawn in the plane perpendicular to the axis it turns about, with that axis as a
     dashed axle: outer (about :math:`z`) blue, middle (about :math:`y`) green, inner (about :math:`x`)
-    red. The object, a small dart, is drawn in its own frame :math:`R = R_z R_y R_x`.
+    red. The object, a small dart, is drawn in its own frame :math:`R = R_z R_y R_x`, over the rings.
+    The axes' limits are left as they are: set them (:func:`plot_gimbal` fixes them at :math:`\pm 0.95`).
 
     Returns
     -------
     list of matplotlib artists
     """
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+    from mpl_toolkits.mplot3d.art3d import Line3D, Poly3DCollection
 
     angles = _angles3(angles)
     axes = gimbal_axes(angles)
     out = []
-    names = ("outer ring, about z (gamma)", "middle ring, about y (beta)", "inner ring, about x (alpha)")
-    colors = (AXIS_COLORS[2], AXIS_COLORS[1], AXIS_COLORS[0])
-    for k, radius in enumerate((1.0, 0.82, 0.64)):
+    for k, (name, color, radius, width) in enumerate(_RINGS):
         a = axes[:, k]
         ring = _circle(a, radius)
-        out += ax.plot(*ring.T, color=colors[k], linewidth=4.0 - k * 0.6, label=names[k])
         axle = np.outer([-1.12 * radius, 1.12 * radius], a)
-        out += ax.plot(*axle.T, color=colors[k], linewidth=1.2, linestyle="--")
+        # added as artists, not with ax.plot: its data-limit bookkeeping (about 4 ms of an app's frame
+        # for the six lines) is of no use to axes whose limits are set
+        out += [ax.add_artist(Line3D(*ring.T, color=color, linewidth=width, label=name)),
+                ax.add_artist(Line3D(*axle.T, color=color, linewidth=1.2, linestyle="--"))]
     R = quat_to_matrix(quat_from_euler(angles, "xyz"))
     # a dart: nose along the object's x, wings along its y, a fin along its z
     body = np.array([[0.5, 0, 0], [-0.3, 0.28, 0], [-0.18, 0, 0], [-0.3, -0.28, 0]]) @ R.T
     fin = np.array([[-0.05, 0, 0], [-0.3, 0, 0.2], [-0.3, 0, 0]]) @ R.T
-    out.append(ax.add_collection3d(Poly3DCollection([body], facecolor="0.35", edgecolor="k", alpha=0.85)))
-    out.append(ax.add_collection3d(Poly3DCollection([fin], facecolor="0.6", edgecolor="k", alpha=0.9)))
-    return out
+    faces = [ax.add_collection3d(Poly3DCollection([body], facecolor="0.35", edgecolor="k", alpha=0.85), autolim=False),
+             ax.add_collection3d(Poly3DCollection([fin], facecolor="0.6", edgecolor="k", alpha=0.9), autolim=False)]
+    _stack_by_depth(ax, faces)
+    return out + faces
+
+
+def _stack_by_depth(ax, collections) -> None:
+    """Give 3D ``collections`` the z-orders mplot3d's draw gives them: farthest lowest, all above the axes' lines.
+
+    A full draw of the axes assigns these anyway; setting them here makes an app's frame, whose
+    artists are drawn in z-order over a cached background (:class:`~coursekit.viz.widgets.live.LiveFigure`),
+    stack the faces the same way.
+    """
+    ax.M = ax.get_proj()  # what the axes' draw sets first; the faces' depths are measured with it
+    lowest = max(axis.get_zorder() for axis in (ax.xaxis, ax.yaxis, ax.zaxis)) + 1
+    for k, c in enumerate(sorted(collections, key=lambda c: c.do_3d_projection(), reverse=True)):
+        c.set_zorder(lowest + k)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -293,29 +320,39 @@ def plot_gimbal(angles: ArrayLike = (0.0, 0.0, 0.0), fig=None):
     Figure
     """
     angles = _angles3(angles)
+    fig = _gimbal_canvas(fig)
+    _draw_gimbal_state(fig.axes, angles)
+    return fig
+
+
+#: Room for the gimbal panel's title: two lines of the same size as the ones a state writes there.
+_GIMBAL_TITLE_ROOM = "alpha = -180, beta = -180, gamma = -180 degrees\ninner axis 90 degrees from the outer axis"
+
+
+def _gimbal_canvas(fig=None):
+    """:func:`plot_gimbal`'s figure with what no angle changes: both panels, the legend, the lock marks, the labels.
+
+    A widget keeps it and draws each state over it with :func:`_draw_gimbal_state`. The gimbal
+    panel's title changes with every state, so it is written by the state as a text of its own; the
+    title here is that text's transparent stand-in, which gives it its room in the layout.
+    """
+    from matplotlib.lines import Line2D
+    from matplotlib.ticker import NullLocator
+
     if fig is None:
         fig = Figure(figsize=(9.0, 4.2), layout="constrained")
     else:
         fig.clear()
     grid = fig.add_gridspec(1, 2, width_ratios=(1.15, 1.0))
     ax = fig.add_subplot(grid[0, 0], projection="3d")
-    draw_gimbal(ax, angles)
     _clean_3d(ax, 0.95)
-    ax.legend(loc="upper left", fontsize=7, bbox_to_anchor=(-0.05, 1.02))
-    axes = gimbal_axes(angles)
-    between = float(np.degrees(np.arccos(np.clip(abs(axes[:, 0] @ axes[:, 2]), 0.0, 1.0))))
-    a_deg = np.degrees(angles)
-    ax.set_title(f"alpha = {a_deg[0]:.0f}, beta = {a_deg[1]:.0f}, gamma = {a_deg[2]:.0f} degrees\n"
-                 f"inner axis {between:.0f} degrees from the outer axis", fontsize=9)
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # hidden axes: no ticks to place, nor for a frame to compare
+        axis.set_major_locator(NullLocator())
+    # proxies for the rings: the legend is drawn once, and no ring reaches its corner of the panel
+    rings = [Line2D([], [], color=color, linewidth=width, label=name) for name, color, _, width in _RINGS]
+    ax.legend(handles=rings, loc="upper left", fontsize=7, bbox_to_anchor=(-0.05, 1.02))
+    ax.set_title(_GIMBAL_TITLE_ROOM, fontsize=9, alpha=0.0)
     ax2 = fig.add_subplot(grid[0, 1])
-    betas = np.linspace(-np.pi, np.pi, 361)
-    dets = np.array([abs(np.linalg.det(gimbal_axes([angles[0], b, angles[2]]))) for b in betas])
-    ax2.plot(np.degrees(betas), dets, color="tab:green")
-    now = abs(float(np.linalg.det(axes)))
-    ax2.plot([a_deg[1]], [now], "o", color="k", markersize=7)
-    beta_now = (a_deg[1] + 180.0) % 360.0 - 180.0
-    ax2.annotate(f"now {now:.2f}", (beta_now, now), xytext=(8, 8) if beta_now < 120 else (-62, -16), textcoords="offset points",
-                 fontsize=9)
     for lock in (-90, 90):
         ax2.axvline(lock, color="0.6", linewidth=1, linestyle=":")
         ax2.text(lock, 1.06, "lock", ha="center", fontsize=8, color="0.4")
@@ -327,6 +364,26 @@ def plot_gimbal(angles: ArrayLike = (0.0, 0.0, 0.0), fig=None):
     ax2.grid(alpha=0.3)
     ax2.set_title("turning freedom the rings span; 0: two rings share an axis", fontsize=9)
     return fig
+
+
+def _draw_gimbal_state(axes, angles: np.ndarray) -> None:
+    r"""Draw the gimbal at ``angles`` (radians) and its measured :math:`|\det|` into :func:`_gimbal_canvas`'s panels."""
+    ax, ax2 = axes
+    draw_gimbal(ax, angles)
+    axes_now = gimbal_axes(angles)
+    between = float(np.degrees(np.arccos(np.clip(abs(axes_now[:, 0] @ axes_now[:, 2]), 0.0, 1.0))))
+    a_deg = np.degrees(angles)
+    title_text(ax, f"alpha = {a_deg[0]:.0f}, beta = {a_deg[1]:.0f}, gamma = {a_deg[2]:.0f} degrees\n"
+                                       f"inner axis {between:.0f} degrees from the outer axis")
+    betas = np.linspace(-np.pi, np.pi, 361)
+    sweep = np.stack(np.broadcast_arrays(angles[0], betas, angles[2]), axis=-1)
+    dets = np.abs(np.linalg.det(gimbal_axes(sweep)))
+    ax2.plot(np.degrees(betas), dets, color="tab:green")
+    now = abs(float(np.linalg.det(axes_now)))
+    ax2.plot([a_deg[1]], [now], "o", color="k", markersize=7)
+    beta_now = (a_deg[1] + 180.0) % 360.0 - 180.0
+    ax2.annotate(f"now {now:.2f}", (beta_now, now), xytext=(8, 8) if beta_now < 120 else (-62, -16), textcoords="offset points",
+                 fontsize=9)
 
 
 def plot_sign_fix(a: ArrayLike | None = None, b: ArrayLike | None = None, samples: int = 201):

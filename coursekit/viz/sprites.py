@@ -5,16 +5,22 @@ All matplotlib. Each function draws into ``ax`` (or new axes) and returns the fi
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 
 from ..animation import MODES, KeyframeController, sample_keys
 from ..cutout import CutoutRig
 from ..io.godot import GodotScene
 from ..sprites import SpriteSheet
+from .affine_image import draw_affine_image
 from .figure import Figure
 
 __all__ = [
     "plot_sheet",
+    "draw_sheet_grid",
+    "draw_sheet_cell",
+    "sheet_cell_title",
     "plot_magnifier",
     "controller_cells",
     "plot_strip",
@@ -22,9 +28,17 @@ __all__ = [
     "plot_controller_modes",
     "plot_interpolation",
     "plot_rig",
+    "rig_title",
+    "draw_rig",
+    "draw_bones",
     "plot_rig_poses",
     "plot_channel_roles",
     "plot_gbot",
+    "gbot_pose",
+    "gbot_bounds",
+    "set_gbot_view",
+    "gbot_title",
+    "draw_gbot",
     "plot_images",
     "plot_gbot_poses",
     "plot_inherit_scale",
@@ -77,37 +91,72 @@ def plot_sheet(asset, sheet: SpriteSheet | None = None, index: int | None = None
         Print each frame number in its cell.
     """
     img, sheet, credit = _unpack(asset, sheet)
-    sheet.check_image(img)
     fig, ax = _axes(ax)
+    draw_sheet_grid(ax, img, sheet, origin, numbers, credit)
+    if index is not None:
+        draw_sheet_cell(ax, sheet, index, origin)
+        ax.set_title(sheet_cell_title(sheet, index, origin), fontsize=10)
+    return fig
+
+
+def draw_sheet_grid(ax, img, sheet: SpriteSheet, origin: str = "bottom-left", numbers: bool = True,
+                    credit: str = "") -> list:
+    """What :func:`plot_sheet` shows whichever cell is chosen: the image in UV space, the cell grid, the axes.
+
+    A player draws it once (its background) and :func:`draw_sheet_cell` over it on every frame.
+
+    Returns
+    -------
+    list of matplotlib.artist.Artist
+        The image, the cells' rectangles and their numbers, the credit.
+    """
+    sheet.check_image(img)
     top_left = origin == "top-left"
     # imshow puts row 0 at the top of the extent: v = 1 (bottom-left) or v = 0 (top-left). An overview of a
     # big sheet does not need every pixel: a strided copy draws much faster and the UV extent is unchanged.
     k = max(1, int(np.ceil(max(img.shape[:2]) / 640)))
-    ax.imshow(img[::k, ::k], extent=(0, 1, 0, 1) if not top_left else (0, 1, 1, 0), interpolation="nearest")
+    out = [ax.imshow(img[::k, ::k], extent=(0, 1, 0, 1) if not top_left else (0, 1, 1, 0), interpolation="nearest")]
     rects = sheet.uv_rect(np.arange(sheet.count), origin)
-    from matplotlib.patches import FancyArrowPatch, Rectangle
+    from matplotlib.patches import Rectangle
 
     for i, (u0, v0, u1, v1) in enumerate(rects):
-        ax.add_patch(Rectangle((u0, v0), u1 - u0, v1 - v0, fill=False, lw=0.6, ec="0.3"))
+        out.append(ax.add_patch(Rectangle((u0, v0), u1 - u0, v1 - v0, fill=False, lw=0.6, ec="0.3")))
         if numbers and sheet.count <= 64:
-            ax.text(u0 + 0.02 * (u1 - u0), v1 - 0.04 * (v1 - v0) if not top_left else v0 + 0.04 * (v1 - v0), str(i),
-                    fontsize=7, color="k", va="top" if not top_left else "top",
-                    bbox=dict(boxstyle="square,pad=0.1", fc="w", ec="none", alpha=0.7))
-    if index is not None:
-        u0, v0, u1, v1 = sheet.uv_rect(index, origin)
-        ax.add_patch(Rectangle((u0, v0), u1 - u0, v1 - v0, fill=False, lw=2.5, ec="crimson"))
-        ax.add_patch(FancyArrowPatch((0, 0), (u0, v0), arrowstyle="-|>", mutation_scale=12, color="crimson", lw=1.5))
-        ax.plot([u0], [v0], "o", color="crimson", ms=5)
-        s = sheet.uv_scale
-        ax.set_title(f"frame {index}: offset ({u0:.4g}, {v0:.4g}), scale ({s[0]:.4g}, {s[1]:.4g})", fontsize=10)
+            y = v1 - 0.04 * (v1 - v0) if not top_left else v0 + 0.04 * (v1 - v0)
+            out.append(ax.text(u0 + 0.02 * (u1 - u0), y, str(i), fontsize=7, color="k", va="top",
+                               bbox=dict(boxstyle="square,pad=0.1", fc="w", ec="none", alpha=0.7)))
     ax.set_xlim(-0.02, 1.02)
     ax.set_ylim((-0.02, 1.02) if not top_left else (1.02, -0.02))
     ax.set_xlabel("u")
     ax.set_ylabel("v" + ("  (down: top-left origin)" if top_left else "  (up: bottom-left origin, the image flipped on load)"))
     ax.set_aspect("equal" if img.shape[0] == img.shape[1] else "auto")
     if credit:
-        ax.text(0, -0.1, credit, transform=ax.transAxes, fontsize=7, color="0.35", va="top")
-    return fig
+        out.append(ax.text(0, -0.1, credit, transform=ax.transAxes, fontsize=7, color="0.35", va="top"))
+    return out
+
+
+def draw_sheet_cell(ax, sheet: SpriteSheet, index: int, origin: str = "bottom-left") -> list:
+    """Frame ``index``'s UV rectangle and the arrow from the origin to its offset, over :func:`draw_sheet_grid`.
+
+    Returns
+    -------
+    list of matplotlib.artist.Artist
+        The rectangle, the arrow and the offset's dot.
+    """
+    from matplotlib.patches import FancyArrowPatch, Rectangle
+
+    u0, v0, u1, v1 = sheet.uv_rect(index, origin)
+    return [ax.add_patch(Rectangle((u0, v0), u1 - u0, v1 - v0, fill=False, lw=2.5, ec="crimson")),
+            ax.add_patch(FancyArrowPatch((0, 0), (u0, v0), arrowstyle="-|>", mutation_scale=12, color="crimson",
+                                         lw=1.5)),
+            *ax.plot([u0], [v0], "o", color="crimson", ms=5)]
+
+
+def sheet_cell_title(sheet: SpriteSheet, index: int, origin: str = "bottom-left") -> str:
+    """``"frame i: offset (u, v), scale (su, sv)"``: frame ``index``'s UV offset (in the ``origin`` convention) and scale."""
+    u0, v0 = sheet.uv_rect(index, origin)[:2]
+    s = sheet.uv_scale
+    return f"frame {index}: offset ({u0:.4g}, {v0:.4g}), scale ({s[0]:.4g}, {s[1]:.4g})"
 
 
 def plot_magnifier(asset, sheet: SpriteSheet | None = None, index: int = 0, figsize=(10, 4.6)):
@@ -341,7 +390,7 @@ def _affine2d(W: np.ndarray):
 
 def plot_rig(rig: CutoutRig, s: float | None = None, ax=None, joints: bool = True, planes: bool = False,
              title: str | None = None, figsize=(4, 5)):
-    """The cut-out rig: every part's current sprite cell on its plane (imshow with the part's affine world matrix).
+    """The cut-out rig: every part's current sprite cell on its plane (an image through the part's affine world matrix).
 
     Parameters
     ----------
@@ -351,26 +400,12 @@ def plot_rig(rig: CutoutRig, s: float | None = None, ax=None, joints: bool = Tru
         Draw the joints and the bones between them.
     planes : bool
         Outline each plane.
+    title : str, optional
+        Default: :func:`rig_title`.
     """
     fig, ax = _axes(ax, figsize)
-    W = rig.part_world_matrices(s)
-    frames = rig.part_frames()
-    order = np.argsort([p.depth for p in rig.parts], kind="stable")
-    for i in order:
-        part = rig.parts[i]
-        cell = part.sheet.plane_image(part.image, frames[i])
-        im = ax.imshow(cell, extent=(0, 1, 0, 1), interpolation="nearest", zorder=2 + 0.01 * i)
-        im.set_transform(_affine2d(W[i]) + ax.transData)
-        if planes:
-            c = rig.part_corners(s)[i]
-            ax.plot(*np.vstack([c, c[:1]]).T, color="0.5", lw=0.7, zorder=10)
-    K = rig.world_matrices(s)
-    pts = K[:, :2, 3]
-    if joints:
-        for j, p in enumerate(rig.hierarchy.parents):
-            if p >= 0:
-                ax.plot(*pts[[p, j]].T, color="crimson", lw=1.2, zorder=20)
-        ax.plot(pts[:, 0], pts[:, 1], "o", color="crimson", ms=4, zorder=21)
+    draw_rig(ax, rig, s, joints, planes)
+    pts = rig.world_matrices(s)[:, :2, 3]
     corners = rig.part_corners(s).reshape(-1, 2)
     lo, hi = np.minimum(corners.min(0), pts.min(0)), np.maximum(corners.max(0), pts.max(0))
     pad = 0.08 * (hi - lo).max()
@@ -379,9 +414,77 @@ def plot_rig(rig: CutoutRig, s: float | None = None, ax=None, joints: bool = Tru
     ax.set_aspect("equal")
     ax.set_xticks([])
     ax.set_yticks([])
-    ax.set_title(title if title is not None else f"{rig.name}: pose s = {rig.pose_parameter if s is None else s:.2f}",
-                 fontsize=9)
+    ax.set_title(title if title is not None else rig_title(rig, s), fontsize=9)
     return fig
+
+
+def rig_title(rig: CutoutRig, s: float | None = None) -> str:
+    """``"name: pose s = 1.25"``: the rig's name and key parameter (default: the skeleton controller's)."""
+    return f"{rig.name}: pose s = {rig.pose_parameter if s is None else s:.2f}"
+
+
+def draw_rig(ax, rig: CutoutRig, s: float | None = None, joints: bool = True, planes: bool = False,
+             cells: dict | None = None) -> list:
+    """The parts of :func:`plot_rig` (each one's cell on its plane, back to front), its joints and bones, into ``ax``.
+
+    The axes' limits, aspect and title are left alone.
+
+    Parameters
+    ----------
+    cells : dict, optional
+        Kept by a caller that draws the rig frame after frame: the parts' cell images by
+        ``(part, cell)``, filled as they are first drawn (a cell is the same image every time).
+
+    Returns
+    -------
+    list of matplotlib.artist.Artist
+        The parts' images, then the planes' outlines, bones and joints that were asked for.
+    """
+    W = rig.part_world_matrices(s)
+    frames = rig.part_frames()
+    order = np.argsort([p.depth for p in rig.parts], kind="stable")
+    out = []
+    corners = rig.part_corners(s) if planes else None
+    for i in order:
+        part = rig.parts[i]
+        key = (i, frames[i])
+        cell = cells.get(key) if cells is not None else None
+        if cell is None:
+            cell = part.sheet.plane_image(part.image, frames[i])
+            if cells is not None:
+                cells[key] = cell
+        out.append(draw_affine_image(ax, cell, transform=_affine2d(W[i]) + ax.transData, zorder=2 + 0.01 * i))
+        if planes:
+            c = corners[i]
+            out += ax.plot(*np.vstack([c, c[:1]]).T, color="0.5", lw=0.7, zorder=10)
+    if joints:
+        out += draw_bones(ax, rig.hierarchy.parents, rig.world_matrices(s)[:, :2, 3], markersize=4)
+    return out
+
+
+def draw_bones(ax, parents, points, markersize: float = 4) -> list:
+    """A 2D skeleton: a crimson line from each joint's parent to it, and a dot on each joint.
+
+    Parameters
+    ----------
+    parents : (n,) int
+        Parent index of each joint, -1 for a root.
+    points : (n, 2) float
+        The joints' positions.
+
+    Returns
+    -------
+    list of matplotlib.lines.Line2D
+        The bones (one line, NaN between bones: one artist to draw, not one a bone) and the joints.
+    """
+    parents = np.asarray(parents)
+    pts = np.asarray(points, dtype=float)
+    child = np.flatnonzero(parents >= 0)
+    segs = np.full((len(child), 3, 2), np.nan)
+    segs[:, 0], segs[:, 1] = pts[parents[child]], pts[child]
+    segs = segs.reshape(-1, 2)
+    return [*ax.plot(segs[:, 0], segs[:, 1], color="crimson", lw=1.2, zorder=20),
+            *ax.plot(pts[:, 0], pts[:, 1], "o", color="crimson", ms=markersize, zorder=21)]
 
 
 def plot_rig_poses(rig: CutoutRig, values=None, figsize=None):
@@ -435,47 +538,165 @@ def plot_gbot(scene: GodotScene, atlas: np.ndarray, animation: str | None = None
     Godot's y axis points down, so the axes are flipped.
     """
     fig, ax = _axes(ax, figsize)
-    from matplotlib.patches import Polygon as MplPolygon
+    posed, K = gbot_pose(scene, animation, time)
+    draw_gbot(ax, scene, atlas, posed, K if bones else None)
+    allpts = np.vstack(posed)
+    set_gbot_view(ax, allpts.min(0), allpts.max(0))
+    ax.set_title(gbot_title(animation, time), fontsize=9)
+    if credit:
+        ax.text(0, -0.02, credit, transform=ax.transAxes, fontsize=6, color="0.35", va="top", wrap=True)
+    return fig
+
+
+def gbot_pose(scene: GodotScene, animation: str | None = None, time: float = 0.0) -> tuple[list, np.ndarray]:
+    """The posed vertices of every part of ``scene`` and K, the bones' world transforms, at ``time`` of ``animation``.
+
+    Returns
+    -------
+    posed : list of (v_p, 2) float
+        Each part's vertices, skinned with S = K B (:meth:`GodotScene.part_vertices`), y down.
+    K : (n, 4, 4) float
+    """
+    K = scene.pose_world(animation, time)
+    S = K @ scene.bind_matrices()
+    return [scene.part_vertices(p.name, S=S) for p in scene.parts], K
+
+
+def gbot_bounds(scene: GodotScene, animation: str | None = None, samples: int = 41) -> tuple[np.ndarray, np.ndarray]:
+    """``(lo, hi)``, each ``(2,)``: the box holding every vertex of gBot at ``samples`` times over ``animation``.
+
+    A player keeps these limits for the whole animation, so that the view does not move (nor
+    need a full redraw) from frame to frame.
+    """
+    length = scene.animations[animation].length if animation is not None else 0.0
+    pts = np.vstack([np.vstack(gbot_pose(scene, animation, t)[0]) for t in np.linspace(0.0, length, samples)])
+    return pts.min(0), pts.max(0)
+
+
+def set_gbot_view(ax, lo, hi) -> None:
+    """Limits (5 % padding, y down as in Godot), equal aspect and no ticks for gBot inside the box ``lo``, ``hi``."""
+    pad = 0.05 * float(np.max(np.asarray(hi) - np.asarray(lo)))
+    ax.set_xlim(lo[0] - pad, hi[0] + pad)
+    ax.set_ylim(hi[1] + pad, lo[1] - pad)  # y down
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def gbot_title(animation: str | None, time: float) -> str:
+    """``"gBot: walk, t = 0.50 s"`` (``"gBot: scene pose"`` without an animation)."""
+    return f"gBot: {animation or 'scene pose'}" + (f", t = {time:.2f} s" if animation else "")
+
+
+def draw_gbot(ax, scene: GodotScene, atlas: np.ndarray, posed, K: np.ndarray | None = None,
+              images: list | None = None) -> list:
+    """gBot's sub-polygons in the pose ``posed`` (:func:`gbot_pose`), each from the atlas by its affine map, and its bones.
+
+    Parameters
+    ----------
+    posed : list of (v_p, 2) float
+        Each part's posed vertices.
+    K : (n, 4, 4) float, optional
+        The bones' world transforms; None draws no bones.
+    images : list, optional
+        Kept by a caller that draws the same scene and atlas into ``ax`` frame after frame and removes
+        the last frame's artists before the next (a :class:`~coursekit.viz.widgets.live.LiveFigure`):
+        the images made the first time, ``(Affine2D, AffineImage)`` pairs, are added again with this
+        pose's maps.
+
+    Returns
+    -------
+    list of matplotlib.artist.Artist
+        One :class:`~coursekit.viz.affine_image.AffineImage` per sub-polygon (clipped to it), then the bones.
+    """
     from matplotlib.transforms import Affine2D
 
-    allpts = []
+    # images removed from their axes (the last frame's) are drawn again with their new maps: making
+    # 33 images costs 10 ms
+    reuse = bool(images) and all(im.axes is None for _, im in images)
+    made = images if reuse else []
+    out = []
+    k = 0
+    for xy, pieces in zip(posed, _gbot_pieces(scene, atlas)):
+        for sub, extent, crop, A, pinv in pieces:
+            M = pinv @ xy[sub]  # (3, 2): the least-squares xy = [u v 1] M
+            matrix = np.array([[M[0, 0], M[1, 0], M[2, 0]], [M[0, 1], M[1, 1], M[2, 1]], [0, 0, 1]])
+            if reuse:
+                affine, im = made[k]
+                affine.set_matrix(matrix)
+                ax.add_image(im)
+            else:
+                affine = Affine2D(matrix)
+                im = draw_affine_image(ax, crop, extent=extent, transform=affine + ax.transData,
+                                       interpolation="bilinear", zorder=2)
+                made.append((affine, im))
+            k += 1
+            outline = A @ M
+            im.region = [outline.min(0), outline.max(0)]  # the sub-polygon mapped: nothing else of the crop shows
+            out.append(im)
+    if images is not None and not reuse:
+        images[:] = made
+    if K is not None:
+        out += draw_bones(ax, scene.hierarchy.parents, K[:, :2, 3], markersize=3)
+    return out
+
+
+_GBOT_PIECES: dict = {}  # (id(scene), id(atlas)) -> (scene, atlas, pieces), oldest first
+_GBOT_LOCK = threading.Lock()
+
+
+def _gbot_pieces(scene: GodotScene, atlas: np.ndarray) -> list:
+    """For each part, its sub-polygons' ``(indices, extent, crop, [u v 1], pinv([u v 1]))``: what no pose changes.
+
+    The crop is the atlas's RGBA under the sub-polygon's bounding box, its alpha multiplied by how
+    much of each texel the sub-polygon covers (:func:`_coverage`): the crop drawn through any affine
+    map is the sub-polygon's texture clipped to the sub-polygon. Kept for the last few (scene, atlas)
+    pairs: a player draws the same pieces frame after frame.
+    """
+    key = (id(scene), id(atlas))
+    hit = _GBOT_PIECES.get(key)
+    if hit is not None and hit[0] is scene and hit[1] is atlas:
+        return hit[2]
+    pieces = []
     for part in scene.parts:
-        posed = scene.part_vertices(part.name, animation, time)
-        allpts.append(posed)
+        mine = []
         for sub in part.polygons:
-            uv, xy = part.uv[sub], posed[sub]
-            A = np.c_[uv, np.ones(len(sub))]
-            M, *_ = np.linalg.lstsq(A, xy, rcond=None)  # (3, 2): xy = [u v 1] M
+            uv = part.uv[sub]
             x0, y0 = np.floor(uv.min(0)).astype(int)
             x1, y1 = np.ceil(uv.max(0)).astype(int)
             x0, y0 = max(x0, 0), max(y0, 0)
             crop = atlas[y0:y1, x0:x1]
             if crop.size == 0:
                 continue
-            tr = Affine2D(np.array([[M[0, 0], M[1, 0], M[2, 0]], [M[0, 1], M[1, 1], M[2, 1]], [0, 0, 1]])) + ax.transData
-            im = ax.imshow(crop, extent=(x0, x1, y1, y0), interpolation="bilinear", zorder=2)
-            im.set_transform(tr)
-            clip = MplPolygon(uv, closed=True, transform=tr)
-            im.set_clip_path(clip)
-    if bones:
-        K = scene.pose_world(animation, time)
-        pts = K[:, :2, 3]
-        for j, p in enumerate(scene.hierarchy.parents):
-            if p >= 0:
-                ax.plot(*pts[[p, j]].T, color="crimson", lw=1.2, zorder=20)
-        ax.plot(pts[:, 0], pts[:, 1], "o", color="crimson", ms=3, zorder=21)
-    allpts = np.vstack(allpts)
-    lo, hi = allpts.min(0), allpts.max(0)
-    pad = 0.05 * (hi - lo).max()
-    ax.set_xlim(lo[0] - pad, hi[0] + pad)
-    ax.set_ylim(hi[1] + pad, lo[1] - pad)  # y down
-    ax.set_aspect("equal")
-    ax.set_xticks([])
-    ax.set_yticks([])
-    ax.set_title(f"gBot: {animation or 'scene pose'}" + (f", t = {time:.2f} s" if animation else ""), fontsize=9)
-    if credit:
-        ax.text(0, -0.02, credit, transform=ax.transAxes, fontsize=6, color="0.35", va="top", wrap=True)
-    return fig
+            rgba = np.empty(crop.shape[:2] + (4,), np.uint8)
+            rgba[..., :3] = crop[..., :3] if crop.dtype == np.uint8 else np.round(255 * crop[..., :3])
+            a = crop[..., 3] if crop.shape[2] == 4 else np.full(crop.shape[:2], 255 if crop.dtype == np.uint8 else 1.0)
+            a = a / 255.0 if crop.dtype == np.uint8 else np.asarray(a, float)
+            rgba[..., 3] = np.round(255 * a * _coverage(uv - (x0, y0), crop.shape[1], crop.shape[0]))
+            A = np.c_[uv, np.ones(len(sub))]
+            mine.append((sub, (x0, x1, y1, y0), rgba, A, np.linalg.pinv(A)))
+        pieces.append(mine)
+    with _GBOT_LOCK:  # apps draw on their own threads
+        while len(_GBOT_PIECES) >= 4:
+            _GBOT_PIECES.pop(next(iter(_GBOT_PIECES)))
+        _GBOT_PIECES[key] = (scene, atlas, pieces)
+    return pieces
+
+
+def _coverage(polygon: np.ndarray, width: int, height: int, supersample: int = 3) -> np.ndarray:
+    """``(height, width)`` float in [0, 1]: how much of each pixel ``[c, c+1] x [r, r+1]`` the ``(k, 2)`` polygon covers.
+
+    Each pixel is ``supersample**2`` samples at the centres of its sub-pixels; a sample counts where
+    it is inside the polygon (:meth:`matplotlib.path.Path.contains_points`).
+    """
+    from matplotlib.path import Path
+
+    s = int(supersample)
+    t = (np.arange(s) + 0.5) / s
+    xs, ys = np.arange(width)[:, None] + t, np.arange(height)[:, None] + t  # (w, s), (h, s)
+    X, Y = np.meshgrid(xs.ravel(), ys.ravel())
+    inside = Path(np.asarray(polygon, float)).contains_points(np.c_[X.ravel(), Y.ravel()])
+    return inside.reshape(height, s, width, s).mean(axis=(1, 3))
 
 
 def plot_images(images, titles=(), figsize=None):

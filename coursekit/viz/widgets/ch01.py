@@ -17,27 +17,44 @@ import numpy as np
 
 from ...animation import MODES, KeyframeController
 from .base import App, Player
+from .live import LiveFigure
 
 __all__ = ["SpritePlayer", "sprite_player", "sprite_player_figure"]
 
 
 def sprite_player_figure(asset, frames, controller: KeyframeController, origin: str = "bottom-left"):
     """The player's figure: the plane showing the current cell, and the sheet with that cell's UV rectangle."""
-    from ..figure import Figure
-    from ..sprites import plot_sheet
+    fig = _sprite_player_canvas(asset, origin)
+    _draw_sprite_player(fig.axes, asset, frames, controller.current, origin)
+    return fig
 
-    cell = frames[controller.current]
+
+def _sprite_player_canvas(asset, origin: str):
+    """The figure with what stays while the sprite plays: the plane's empty axes and the whole sheet with its grid."""
+    from ..figure import Figure
+    from ..sprites import draw_sheet_grid
+
     fig = Figure(figsize=(8.4, 3.9))
     fig.subplots_adjust(left=0.06, right=0.98, bottom=0.12, top=0.9, wspace=0.25)
     a0, a1 = fig.subplots(1, 2, gridspec_kw=dict(width_ratios=(1, 1.3)))
-    a0.imshow(asset.sheet.plane_image(asset.image, cell), extent=(0, 1, 0, 1), interpolation="nearest")
-    a0.set_xlim(-0.05, 1.05)
-    a0.set_ylim(-0.05, 1.05)
-    a0.set_title(f"plane: keyframe {controller.current} -> cell {cell}", fontsize=10)
-    a0.set_xlabel("u")
-    a0.set_ylabel("v")
-    plot_sheet(asset, index=cell, origin=origin, ax=a1, numbers=asset.sheet.count <= 36)
+    a0.set(xlim=(-0.05, 1.05), ylim=(-0.05, 1.05), xlabel="u", ylabel="v", aspect="equal")  # as imshow makes it
+    draw_sheet_grid(a1, asset.image, asset.sheet, origin, numbers=asset.sheet.count <= 36,
+                    credit=getattr(asset, "credit", ""))
     return fig
+
+
+def _draw_sprite_player(axes, asset, frames, current: int, origin: str) -> None:
+    """What keyframe ``current`` adds: the plane showing its cell, the cell's UV rectangle, both titles."""
+    from ..affine_image import draw_affine_image
+    from ..figure import title_text
+    from ..sprites import draw_sheet_cell, sheet_cell_title
+
+    a0, a1 = axes
+    cell = frames[current]
+    draw_affine_image(a0, asset.sheet.plane_image(asset.image, cell), extent=(0, 1, 0, 1))
+    title_text(a0, f"plane: keyframe {current} -> cell {cell}", fontsize=10)
+    draw_sheet_cell(a1, asset.sheet, cell, origin)
+    title_text(a1, sheet_cell_title(asset.sheet, cell, origin), fontsize=10)
 
 
 class SpritePlayer(App):
@@ -52,7 +69,8 @@ class SpritePlayer(App):
     durations : float or sequence of float
         Seconds per keyframe.
     interval : int
-        Milliseconds between Play ticks; each tick is ``update(interval / 1000)``.
+        Milliseconds between Play ticks; each tick is ``update(interval / 1000)``. 50 (20 frames a
+        second) fits a frame's draw, about 30 ms (:class:`~coursekit.viz.widgets.live.LiveFigure`).
 
     Attributes
     ----------
@@ -64,7 +82,7 @@ class SpritePlayer(App):
     widget : ipywidgets.VBox
     """
 
-    def __init__(self, asset=None, frames=None, durations=0.1, interval: int = 100, dpi: int = 66,
+    def __init__(self, asset=None, frames=None, durations=0.1, interval: int = 50, dpi: int = 66,
                  background: bool | None = None):
         import ipywidgets as W
 
@@ -90,6 +108,8 @@ class SpritePlayer(App):
         self.origin = W.Dropdown(options=["bottom-left", "top-left"], value="bottom-left", description="v origin")
         self.readout = W.HTML()
         self.image = self.image_widget()
+        self.live: LiveFigure | None = None  # made by the first draw, again when the v origin changes
+        self._live_origin = ""
         self.on(self.frame, lambda ch: self.controller.seek_keyframe(int(ch["new"])))
         self.on(self.mode, lambda ch: setattr(self.controller, "mode", ch["new"]))
         self.on(self.rate, self._on_rate)
@@ -112,7 +132,12 @@ class SpritePlayer(App):
             origin = self.origin.value
         cell = self.frames[c.current]
         off = self.asset.sheet.uv_offset(cell, origin)
-        self.show_figure(self.image, sprite_player_figure(self.asset, self.frames, c, origin), self.dpi)
+        if self.live is None or self._live_origin != origin:  # the sheet's axes flip: a new background
+            self.live = LiveFigure(_sprite_player_canvas(self.asset, origin), dpi=self.dpi * self.scale)
+            self._live_origin = origin
+        axes = self.live.fig.axes
+        self.show_png(self.image, self.live.frame(lambda: _draw_sprite_player(axes, self.asset, self.frames,
+                                                                              c.current, origin)))
         self.readout.value = (
             f"<code>t = {c.time:.3f} s &nbsp; current = {c.current} &nbsp; param = {c.param:.2f} &nbsp; "
             f"cell = {cell} &nbsp; uvOffset = ({off[0]:.4f}, {off[1]:.4f}) &nbsp; uvScale = "
@@ -120,7 +145,7 @@ class SpritePlayer(App):
         )
 
 
-def sprite_player(asset=None, frames=None, durations=0.1, interval: int = 100,
+def sprite_player(asset=None, frames=None, durations=0.1, interval: int = 50,
                   background: bool | None = None) -> SpritePlayer:
     """Chapter 01's app: Play, a keyframe slider, a mode dropdown and a rate driving a sprite sheet.
 

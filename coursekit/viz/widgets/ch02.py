@@ -14,6 +14,7 @@ import copy
 import numpy as np
 
 from .base import App, Player
+from .live import LiveFigure
 
 __all__ = ["PuppetApp", "puppet_app", "puppet_figure", "GBotApp", "gbot_app"]
 
@@ -28,33 +29,60 @@ def _snapshot(rig):
 
 def puppet_figure(rig, channel: tuple[str, str] = ("leg_front", "angle")):
     """The rig now, and one channel of one joint over the key-pose loop for the three interpolations."""
+    fig = _puppet_canvas(rig, channel)
+    _draw_puppet(fig.axes, rig, channel)
+    return fig
+
+
+_METHODS = (("catmull-rom", "-"), ("linear", "--"), ("step", ":"))
+
+
+def _puppet_canvas(rig, channel: tuple[str, str]):
+    """What stays while the puppet plays: the rig's empty axes, the channel's three curves and its keys.
+
+    The curve of ``rig.interpolation`` is drawn thicker, so the app makes a new canvas when it changes.
+    """
     from ...animation import sample_keys
     from ...cutout import CHANNELS
     from ..figure import Figure
-    from ..sprites import plot_rig
 
     fig = Figure(figsize=(8.6, 4.2))
     fig.subplots_adjust(left=0.03, right=0.98, bottom=0.12, top=0.9, wspace=0.15)
     a0, a1 = fig.subplots(1, 2, gridspec_kw=dict(width_ratios=(1, 1.4)))
-    plot_rig(rig, ax=a0)
-    a0.set_xlim(-70, 70)
-    a0.set_ylim(-5, 225)
+    a0.set(xlim=(-70, 70), ylim=(-5, 225), aspect="equal", xticks=[], yticks=[])
     j, c = rig.hierarchy.index(channel[0]), CHANNELS.index(channel[1])
     k = rig.key_poses.shape[0]
     s = np.linspace(0, k, 161)
-    for method, style in (("catmull-rom", "-"), ("linear", "--"), ("step", ":")):
+    for method, style in _METHODS:
         a1.plot(s, sample_keys(rig.key_poses[:, j, c], s, method), style, lw=2 if method == rig.interpolation else 1,
                 label=method)
     a1.plot(np.arange(k + 1), np.append(rig.key_poses[:, j, c], rig.key_poses[0, j, c]), "o", color="crimson")
+    a1.set_xlabel("key parameter s = current + param (skeleton controller)")
+    a1.set_ylabel(f"{channel[0]} {channel[1]}")
+    a1.set_title(f"{rig.controller_count} keyframe controllers: skeleton + {rig.controller_count - 1} animated parts",
+                 fontsize=9)
+    a1.legend(fontsize=8, loc="upper right")  # drawn by _draw_puppet, over the moving line
+    return fig
+
+
+def _draw_puppet(axes, rig, channel: tuple[str, str], cells: dict | None = None) -> None:
+    """What the playheads change: the rig's parts and joints, its title, the current pose on the channel's curves.
+
+    The canvas's legend is drawn here too, over the moving line, from its cached pixels.
+    """
+    from ...cutout import CHANNELS
+    from ..cached_pixels import CachedPixels
+    from ..figure import title_text
+    from ..sprites import draw_rig, rig_title
+
+    a0, a1 = axes
+    draw_rig(a0, rig, cells=cells)
+    title_text(a0, rig_title(rig), fontsize=9)
+    j, c = rig.hierarchy.index(channel[0]), CHANNELS.index(channel[1])
     sp = rig.pose_parameter
     a1.axvline(sp, color="0.4", lw=1)
     a1.plot([sp], [rig.local_channels()[j, c]], "s", color="k")
-    a1.set_xlabel("key parameter s = current + param (skeleton controller)")
-    a1.set_ylabel(f"{channel[0]} {channel[1]}")
-    a1.legend(fontsize=8, loc="upper right")
-    a1.set_title(f"{rig.controller_count} keyframe controllers: skeleton + {rig.controller_count - 1} animated parts",
-                 fontsize=9)
-    return fig
+    a1.add_artist(CachedPixels(a1.get_legend()))
 
 
 class PuppetApp(App):
@@ -69,7 +97,7 @@ class PuppetApp(App):
     widget : ipywidgets.VBox
     """
 
-    def __init__(self, rig=None, interval: int = 80, dpi: int = 66, background: bool | None = None):
+    def __init__(self, rig=None, interval: int = 50, dpi: int = 66, background: bool | None = None):
         import ipywidgets as W
 
         from ...data import puppet
@@ -89,6 +117,10 @@ class PuppetApp(App):
         self.rate = W.FloatSlider(value=1.0, min=-2.0, max=2.0, step=0.25, description="rate")
         self.readout = W.HTML()
         self.image = self.image_widget()
+        self.channel = ("leg_front", "angle")
+        self.live: LiveFigure | None = None  # made by the first draw, again when the interpolation changes
+        self._live_interpolation = ""
+        self._cells: dict = {}  # the parts' cell images, made once (draw_rig)
         self.on(self.time, lambda ch: self.rig.skeleton_controller.seek(ch["new"]))
         self.on(self.interpolation, lambda ch: setattr(self.rig, "interpolation", ch["new"]))
         self.on(self.rate, self._on_rate)
@@ -108,7 +140,11 @@ class PuppetApp(App):
     def draw(self) -> None:
         with self.lock:  # the playheads as they are now; ticks may move them on while the figure draws
             rig = _snapshot(self.rig)
-        self.show_figure(self.image, puppet_figure(rig), self.dpi)
+        if self.live is None or self._live_interpolation != rig.interpolation:  # another curve is the thick one
+            self.live = LiveFigure(_puppet_canvas(rig, self.channel), dpi=self.dpi * self.scale)
+            self._live_interpolation = rig.interpolation
+        axes = self.live.fig.axes
+        self.show_png(self.image, self.live.frame(lambda: _draw_puppet(axes, rig, self.channel, self._cells)))
         sc = rig.skeleton_controller
         frames = rig.part_frames()
         parts = ", ".join(f"{n}: cell {frames[i]}" for i, n in enumerate(p.name for p in rig.parts)
@@ -131,7 +167,7 @@ class GBotApp(App):
     #: the controls, so that both fit a 1280 x 800 window.
     figsize = (3.6, 4.4)
 
-    def __init__(self, interval: int = 100, dpi: int = 100, background: bool | None = None):
+    def __init__(self, interval: int = 50, dpi: int = 100, background: bool | None = None):
         import ipywidgets as W
 
         from ...data import load_gbot
@@ -151,6 +187,9 @@ class GBotApp(App):
         self.player = Player(self, self._advance, self.interval)
         self.play = self.player.play
         self.image = self.image_widget()
+        self.live: LiveFigure | None = None
+        self._bounds: dict = {}  # animation -> (lo, hi) of gBot over it
+        self._images: list = []  # gBot's images, drawn again frame after frame (draw_gbot)
         self.credit_html = W.HTML(f"<small>{self.credit}</small>")
         self.on(self.animation, self._on_anim)
         self.on(self.time)
@@ -161,13 +200,32 @@ class GBotApp(App):
         self.start()
 
     def draw(self) -> None:
+        from ..figure import title_text
+        from ..sprites import draw_gbot, gbot_bounds, gbot_pose, gbot_title, set_gbot_view
+
+        if self.live is None:
+            self.live = LiveFigure(self._canvas(), dpi=self.dpi * self.scale)
+        anim, t = self.animation.value, self.time.value
+        if anim not in self._bounds:  # one view for the whole animation: frames do not move it
+            self._bounds[anim] = gbot_bounds(self.scene, anim)
+        posed, K = gbot_pose(self.scene, anim, t)
+        (ax,) = self.live.fig.axes
+
+        def frame():
+            set_gbot_view(ax, *self._bounds[anim])
+            draw_gbot(ax, self.scene, self.atlas, posed, K, images=self._images)
+            title_text(ax, gbot_title(anim, t), fontsize=9)
+
+        self.show_png(self.image, self.live.frame(frame))
+
+    def _canvas(self):
+        """The figure and its empty axes (the frames draw gBot and its title, and set the animation's limits)."""
         from ..figure import Figure
-        from ..sprites import plot_gbot
 
         fig = Figure(figsize=self.figsize)
         fig.subplots_adjust(left=0.02, right=0.98, bottom=0.02, top=0.93)
-        plot_gbot(self.scene, self.atlas, self.animation.value, self.time.value, ax=fig.subplots())
-        self.show_figure(self.image, fig, self.dpi)
+        fig.subplots().set(xticks=[], yticks=[], aspect="equal")
+        return fig
 
     def _on_anim(self, _change) -> None:
         length = self.scene.animations[self.animation.value].length

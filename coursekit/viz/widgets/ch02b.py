@@ -15,8 +15,9 @@ from __future__ import annotations
 import numpy as np
 
 from ...transforms import quat_angle, quat_from_euler
-from ..rotations import gimbal_axes, plot_gimbal
+from ..rotations import _draw_gimbal_state, _gimbal_canvas, gimbal_axes, plot_gimbal
 from .base import App
+from .live import LiveFigure
 
 __all__ = ["GimbalApp", "gimbal_app", "gimbal_figure", "lock_probe"]
 
@@ -62,6 +63,8 @@ class GimbalApp(App):
     image : ipywidgets.Image
     png : bytes
         The PNG last drawn.
+    live : coursekit.viz.widgets.live.LiveFigure
+        The figure, kept for the app's life: each state is drawn over its cached background.
     widget : ipywidgets.VBox
     """
 
@@ -80,6 +83,7 @@ class GimbalApp(App):
         self.readout = W.HTML()
         self.image = self.image_widget()
         self.png = b""
+        self.live = LiveFigure(_gimbal_canvas(), dpi=self.dpi * self.scale)
         for s in self.sliders.values():
             self.on(s)
         self.widget = W.VBox([*self.sliders.values(), self.readout, self.image])
@@ -92,7 +96,9 @@ class GimbalApp(App):
     def draw(self) -> None:
         with self.lock:
             deg = self.degrees()
-        self.png = self.show_figure(self.image, gimbal_figure(deg), self.dpi)
+        axes, angles = self.live.fig.axes, np.radians(deg)
+        self.png = self.live.frame(lambda: _draw_gimbal_state(axes, angles))
+        self.show_png(self.image, self.png)
         same, opposite = lock_probe(deg)
         det = abs(float(np.linalg.det(gimbal_axes(np.radians(deg)))))
         locked = min(same, opposite) < 1e-3  # quat_angle reads about 1e-6 degrees for equal rotations (arccos near 1)

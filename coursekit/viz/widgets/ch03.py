@@ -21,10 +21,13 @@ from ...transforms import quat_from_axis_angle
 from ..figure import Figure
 from ..skeleton import CURRENT_COLOR, OTHER_COLOR, draw_skeleton, joint_positions, setup_view
 from .base import App
+from .live import LiveFigure
 
 __all__ = ["CombineApp", "combine_app", "combine_figure"]
 
 BENT_ARM_DEGREES = (20.0, 50.0, -30.0)
+#: The largest delta translation of the moved joint along x and along y (metres), the sliders' range.
+MOVE_METRES = 0.6
 
 
 def _bent_arm():
@@ -36,26 +39,46 @@ def _bent_arm():
 def combine_figure(skeleton, delta: Pose, mode: str = "concatenate", extent=None):
     """The base pose, combine(base, delta, mode) and, faint, the other mode, in the front view.
 
+    Parameters
+    ----------
+    skeleton : coursekit.data.Skeleton
+    delta : Pose
+    mode : {"concatenate", "add"}
+    extent : (k, 3) float, optional
+        Points the view must also show (the app passes its sliders' whole reach, so that the limits stay put).
+
     Returns
     -------
     matplotlib.figure.Figure
     """
+    fig = _combine_canvas(skeleton)
+    _draw_combine(fig.axes[0], skeleton, delta, mode, extent)
+    return fig
+
+
+def _combine_canvas(skeleton) -> Figure:
+    """The figure, its axes and the base pose, which no slider moves (the app keeps them and redraws over them)."""
+    fig = Figure(figsize=(5.6, 4.6), layout="constrained")
+    ax = fig.add_subplot(1, 1, 1)
+    draw_skeleton(ax, skeleton.hierarchy, skeleton.base_pose, "front", color="0.6", linestyle="--", linewidth=1.5,
+                  label="base pose", zorder=1, markersize=4)
+    return fig
+
+
+def _draw_combine(ax, skeleton, delta: Pose, mode: str, extent) -> None:
+    """Draw combine(base, delta) in both modes over :func:`_combine_canvas`'s base pose, and the view around them."""
     h, base = skeleton.hierarchy, skeleton.base_pose
     other = "add" if mode == "concatenate" else "concatenate"
     now, alt = combine(base, delta, mode), combine(base, delta, other)
-    fig = Figure(figsize=(5.6, 4.6), layout="constrained")
-    ax = fig.add_subplot(1, 1, 1)
-    draw_skeleton(ax, h, base, "front", color="0.6", linestyle="--", linewidth=1.5, label="base pose", zorder=1,
-                  markersize=4)
     draw_skeleton(ax, h, alt, "front", color=OTHER_COLOR, linewidth=5, alpha=0.35, label=f"{other} (other mode)")
     draw_skeleton(ax, h, now, "front", color=CURRENT_COLOR, label=f"{mode}", names=True, zorder=3, frames=True,
                   frame_scale=0.15)
     pts = np.concatenate([joint_positions(h, p) for p in (base, now, alt)] +
                          ([np.asarray(extent)] if extent is not None else []))
     setup_view(ax, "front", pts)
+    # in the frame, not the canvas: a pose can reach under it, and the legend must stay on top
     ax.legend(loc="lower left", fontsize=8)
     ax.set_title(f"current pose = combine(base, delta, '{mode}')", fontsize=10)
-    return fig
 
 
 class CombineApp(App):
@@ -80,6 +103,8 @@ class CombineApp(App):
         Shows the figure, a PNG redrawn on every change.
     png : bytes
         The PNG last drawn.
+    live : coursekit.viz.widgets.live.LiveFigure
+        The figure, kept for the app's life: each state is drawn over its cached background (the base pose).
     widget : ipywidgets.VBox
     """
 
@@ -92,7 +117,9 @@ class CombineApp(App):
         h = self.skeleton.hierarchy
         self.rot_joints = tuple(n for n in h.names if h.children(n))
         self.move_joint = self.rot_joints[1] if len(self.rot_joints) > 1 else self.rot_joints[0]
-        reach = sum(self.skeleton.lengths) + 0.6
+        # from a root at the origin, every joint of either mode stays within the links' length plus the
+        # longest delta translation: the view's limits hold for every slider setting (no frame redraws the axes)
+        reach = sum(self.skeleton.lengths) + float(np.hypot(MOVE_METRES, MOVE_METRES))
         self._extent = np.array([[-reach, -reach, 0.0], [reach, reach, 0.0]])
         style = {"description_width": "110px"}
         self.sliders = {
@@ -102,12 +129,13 @@ class CombineApp(App):
         }
         for axis in ("dx", "dy"):
             self.sliders[f"{self.move_joint} {axis}"] = W.FloatSlider(
-                value=0.0, min=-0.6, max=0.6, step=0.05, description=f"{self.move_joint} {axis} (m)", style=style,
-                layout=W.Layout(width="360px"), readout_format=".2f")
+                value=0.0, min=-MOVE_METRES, max=MOVE_METRES, step=0.05, description=f"{self.move_joint} {axis} (m)",
+                style=style, layout=W.Layout(width="360px"), readout_format=".2f")
         self.mode = W.ToggleButtons(options=["concatenate", "add"], value="concatenate", description="combine:")
         self.readout = W.HTML()
         self.image = self.image_widget()
         self.png = b""
+        self.live = LiveFigure(_combine_canvas(self.skeleton), dpi=self.dpi * self.scale)
         for s in (*self.sliders.values(), self.mode):
             self.on(s)
         self.widget = W.VBox([self.mode, *self.sliders.values(), self.readout, self.image])
@@ -126,8 +154,9 @@ class CombineApp(App):
 
     def draw(self) -> None:
         d = self.delta()
-        fig = combine_figure(self.skeleton, d, self.mode.value, extent=self._extent)
-        self.png = self.show_figure(self.image, fig, self.dpi)
+        mode, ax = self.mode.value, self.live.fig.axes[0]
+        self.png = self.live.frame(lambda: _draw_combine(ax, self.skeleton, d, mode, self._extent))
+        self.show_png(self.image, self.png)
         base = self.skeleton.base_pose
         cat, add = combine(base, d, "concatenate"), combine(base, d, "add")
         k = self.skeleton.hierarchy.index(self.move_joint)

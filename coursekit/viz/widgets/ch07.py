@@ -9,7 +9,9 @@
 
 Every app is an :class:`~coursekit.viz.widgets.base.App`: one coalesced redraw of PNG bytes into an
 ``ipywidgets.Image``; :func:`path_app` plays with a :class:`~coursekit.viz.widgets.base.Player`. The
-``*_figure`` functions return the Figure an app shows for one state.
+``*_figure`` functions return the Figure an app shows for one state; the two planar apps keep that
+figure and redraw only what a state changes over its background
+(:class:`~coursekit.viz.widgets.live.LiveFigure`), the leg keeps one off-screen pyvista plotter.
 """
 
 from __future__ import annotations
@@ -17,15 +19,68 @@ from __future__ import annotations
 import numpy as np
 
 from .. import ik as vik
-from ..figure import Figure, image_png
+from ..figure import Figure, image_png, title_text
 from .base import App, Player
+from .live import LiveFigure
 
-__all__ = ["IKApp", "PathApp", "TubeApp", "ik_app", "path_app", "tube_app", "ik_figure", "path_figure", "tube_figure"]
+__all__ = ["BackgroundCache", "IKApp", "PathApp", "TubeApp", "ik_app", "path_app", "tube_app", "ik_figure", "path_figure", "tube_figure"]
 
 
 # --------------------------------------------------------------------------------------------------
 # a planar arm and its solvers
 # --------------------------------------------------------------------------------------------------
+
+
+class BackgroundCache(LiveFigure):
+    """A :class:`LiveFigure` that keeps the backgrounds it has drawn, one per signature.
+
+    :func:`ik_figure`'s iteration axis takes one of a few lengths (:data:`IK_ITERATION_AXES`); a
+    target moved back and forth changes it often, and each change would cost a full redraw. Here a
+    background is drawn once per length and restored from the cache afterwards (and
+    :func:`path_figure`'s once per solver). Valid as long as
+    what the background holds besides the signature's items (limits, titles, ticks) does not change
+    from frame to frame, which holds for the figures of this chapter.
+
+    Attributes
+    ----------
+    cached : int
+        Backgrounds restored from the cache instead of drawn.
+    """
+
+    #: At most this many backgrounds are kept (each is the figure's RGBA pixels: 4.6 MB for ik_figure at 2x).
+    capacity = 8
+
+    def __init__(self, fig, dpi: float = 100.0):
+        super().__init__(fig, dpi)
+        self._cache: dict = {}
+        self.cached = 0
+
+    def _signatures(self) -> tuple:
+        # LiveFigure's signature asks every axis for its ticks and tick labels (about 6 ms for two
+        # panels); the ticks follow from the limits, the scale, the axes' place and the locator and
+        # formatter, so those stand in for them
+        sig = []
+        for ax in self.fig.axes:
+            sig += [ax.get_position().bounds, ax.get_xlim(), ax.get_ylim(), ax.get_visible(), ax.title.get_text(),
+                    ax._left_title.get_text(), ax._right_title.get_text()]
+            for axis in (ax.xaxis, ax.yaxis):
+                sig += [axis.get_scale(), axis.get_label_text(), id(axis.get_major_locator()),
+                        id(axis.get_major_formatter())]
+        return tuple(sig)
+
+    def _draw_background(self) -> None:
+        sig = self._signatures()
+        region = self._cache.get(sig)
+        if region is None:
+            super()._draw_background()
+            if len(self._cache) >= self.capacity:
+                self._cache.pop(next(iter(self._cache)))
+            self._cache[self._signature] = self._background
+            return
+        self._cache[sig] = self._cache.pop(sig)  # most recently used last
+        self._background, self._signature = region, sig
+        self.canvas.restore_region(region)
+        self.cached += 1
 
 
 def ik_figure(chain, target, results: dict, method: str) -> Figure:
@@ -40,12 +95,54 @@ def ik_figure(chain, target, results: dict, method: str) -> Figure:
     method : str
         Whose iterations to draw.
     """
-    fig = Figure(figsize=(10, 4.5))
-    ax = fig.subplots(1, 2)
-    vik.plot_iterations(chain, results[method], target, ax=ax[0], color=vik.COLORS[method])
-    vik.plot_error_curves(results, ax=ax[1])
-    fig.tight_layout()
+    fig = _ik_canvas(chain)
+    _draw_ik(fig.axes, chain, target, results, method)
     return fig
+
+
+#: Errors below this are drawn at it in :func:`ik_figure` (a converged solve stops near 1e-7 to
+#: 1e-12; what is smaller is rounding).
+IK_ERROR_FLOOR = 1e-13
+
+#: Error axis of :func:`ik_figure`: every error a solver can have here fits (the largest, a target
+#: 1.1 reaches from an arm pointing the other way, is 2.1 reaches, 5 length units), so the axis
+#: stays put while the target moves.
+IK_ERROR_LIMITS = (0.3 * IK_ERROR_FLOOR, 30.0)
+
+#: Iteration axis lengths of :func:`ik_figure`: the shortest that holds the longest run is used,
+#: so the axis changes (and the app redraws its background) only when a run crosses one of them.
+IK_ITERATION_AXES = tuple(int(m * 10**e) for e in range(1, 5) for m in (1, 1.5, 2, 3, 5, 7))
+
+
+def _iteration_axis(n: int) -> tuple[float, float]:
+    """x limits for runs of up to ``n`` iterations: the next of :data:`IK_ITERATION_AXES`, with a 5 % margin."""
+    k = int(np.searchsorted(IK_ITERATION_AXES, n))
+    top = IK_ITERATION_AXES[k] if k < len(IK_ITERATION_AXES) else n
+    return -0.05 * top, 1.05 * top
+
+
+def _ik_canvas(chain) -> Figure:
+    """The two panels with what does not depend on the solution: the reach, the error axis, the legends
+    (the app keeps them)."""
+    from ...ik import METHODS
+
+    fig = Figure(figsize=(10, 4.5), layout="tight")
+    left, right = fig.subplots(1, 2)
+    vik._iteration_axes(left, chain)
+    vik._error_axes(right)
+    right.set_ylim(*IK_ERROR_LIMITS)
+    # lower right: converged runs end above it (near the tolerance), stalled ones run along the top
+    vik._error_legend(right, METHODS, loc="lower right")
+    return fig
+
+
+def _draw_ik(axes, chain, target, results: dict, method: str) -> None:
+    left, right = axes
+    r = results[method]
+    vik._draw_iterations(left, chain, r, target, color=vik.COLORS[method])
+    title_text(left, vik._iteration_title(r))
+    right.set_xlim(*_iteration_axis(max(len(x.errors) - 1 for x in results.values())))
+    vik._draw_error_curves(right, results, floor=IK_ERROR_FLOOR)
 
 
 class IKApp(App):
@@ -65,8 +162,14 @@ class IKApp(App):
     image : ipywidgets.Image
     results : dict of str to IKResult
         The last draw's solutions.
+    live : BackgroundCache
+        :func:`ik_figure`'s figure, redrawn frame by frame (one for :attr:`chain`, one for :attr:`free`:
+        this is the one drawn last).
     widget : ipywidgets.VBox
     """
+
+    #: Figure dots per inch (times :attr:`scale` in the PNG).
+    dpi = 80
 
     def __init__(self, lengths=(1.0, 0.8, 0.6), limits=((-1.2, 2.5), (0.0, 2.4), (-1.5, 1.5)),
                  background: bool | None = None):
@@ -86,6 +189,8 @@ class IKApp(App):
         self.readout = self.status  # where a failed background draw is reported
         self.image = self.image_widget()
         self.results: dict = {}
+        self._lives: dict = {}
+        self.live = self._live(self.chain)
         for w in (self.tx, self.ty, self.method, self.use_limits):
             self.on(w)
         self.widget = W.VBox([W.HBox([self.tx, self.ty]), W.HBox([self.method, self.use_limits]), self.status, self.image])
@@ -101,9 +206,17 @@ class IKApp(App):
         results = {m: solve(chain, target, method=m, record=True) for m in METHODS}
         r = results[method]
         self.results = results
+        runs = ", ".join(f"{m} {x.iterations}" for m, x in results.items())
         self.status.value = (f"<b>{method}</b>: converged={r.converged}, {r.iterations} iterations, "
-                             f"error {r.error:.2e}<br>{r.reason}")
-        self.show_figure(self.image, ik_figure(chain, target, results, method), dpi=80)
+                             f"error {r.error:.2e}<br>{r.reason}<br>iterations: {runs}")
+        live = self.live = self._live(chain)
+        self.show_png(self.image, live.frame(lambda: _draw_ik(live.fig.axes, chain, target, results, method)))
+
+    def _live(self, chain) -> BackgroundCache:
+        # one figure per arm: the arm with limits has the "joint limits" legend entry, the free one not
+        if id(chain) not in self._lives:
+            self._lives[id(chain)] = BackgroundCache(_ik_canvas(chain), dpi=self.dpi * self.scale)
+        return self._lives[id(chain)]
 
 
 def ik_app(lengths=(1.0, 0.8, 0.6), limits=((-1.2, 2.5), (0.0, 2.4), (-1.5, 1.5)), background: bool | None = None) -> IKApp:
@@ -119,18 +232,32 @@ def ik_app(lengths=(1.0, 0.8, 0.6), limits=((-1.2, 2.5), (0.0, 2.4), (-1.5, 1.5)
 def path_figure(chain, path, trace, frame: int, pen_down=None) -> Figure:
     """The word's path, the part traced up to point ``frame`` (0-based) and the arm there; ``pen_down``
     (:func:`coursekit.ik.word_pen_down`) draws the moves between strokes faintly."""
-    fig = Figure(figsize=(7, 4.5))
-    vik.plot_path_trace(chain, path, trace, frame=frame, ax=fig.subplots(), pen_down=pen_down)
+    fig = _path_canvas(path, pen_down)
+    _draw_path(fig.axes[0], chain, path, trace, frame, pen_down)
     return fig
+
+
+def _path_canvas(path, pen_down) -> Figure:
+    """The panel with the word in it (the app keeps it and draws the arm into it)."""
+    fig = Figure(figsize=(7, 4.5))
+    vik._path_axes(fig.subplots(), path, pen_down)
+    return fig
+
+
+def _draw_path(ax, chain, path, trace, frame: int, pen_down, limits=None) -> None:
+    vik._draw_path_trace(ax, chain, path, trace, frame, pen_down=pen_down, limits=limits)
+    title_text(ax, vik._path_title(trace, frame, len(path)))
 
 
 class PathApp(App):
     """The end effector writes ``word``; the arm is solved with warm starts for every point first.
 
     The point slider (1-based, like the figure's title) is the playhead. Its :class:`Player` moves
-    it on by :attr:`points_per_tick` points every 60 ms tick and stops at the end of the word (Play
-    again writes it from the start). Ticks that arrive while a frame is being drawn collapse into
-    one draw of the latest point (frames are skipped, never queued), as for every app on the base.
+    it on by :attr:`points_per_tick` points every 50 ms tick (20 frames a second) and stops at the
+    end of the word (Play again writes it from the start). Ticks that arrive while a frame is being
+    drawn collapse into one draw of the latest point (frames are skipped, never queued), as for
+    every app on the base. A frame draws only the arm and its track over the word, which is drawn
+    once (:class:`~coursekit.viz.widgets.live.LiveFigure`).
 
     Attributes
     ----------
@@ -146,11 +273,17 @@ class PathApp(App):
     solver : ipywidgets.Dropdown
     info : ipywidgets.HTML
     image : ipywidgets.Image
+    live : BackgroundCache
+        :func:`path_figure`'s figure, redrawn frame by frame (its background once per solver: a
+        trace's poses set the view).
     widget : ipywidgets.VBox
     """
 
-    #: Points of the path per Play tick.
-    points_per_tick = 10
+    #: Figure dots per inch (times :attr:`scale` in the PNG).
+    dpi = 80
+
+    #: Points of the path per Play tick: 160 points a second, the 1210 points of "hello" in 7.6 s.
+    points_per_tick = 8
 
     def __init__(self, word: str = "hello", lengths=(1.0, 0.8, 0.6), points: int = 1210, method: str = "dls",
                  background: bool | None = None):
@@ -164,13 +297,14 @@ class PathApp(App):
         self.pen_down = word_pen_down(word, points=points, origin=(-1.1, 0.9), size=0.5)
         self.points = len(self.path)
         self.frame = W.IntSlider(value=1, min=1, max=self.points, description="point")
-        self.player = Player(self, self._advance, interval=60)
+        self.player = Player(self, self._advance, interval=50)
         self.play = self.player.play
         self.solver = W.Dropdown(options=list(METHODS), value=method, description="solver")
         self.info = W.HTML()
         self.readout = self.info
         self.image = self.image_widget()
         self.trace = None
+        self.live = BackgroundCache(_path_canvas(self.path, self.pen_down), dpi=self.dpi * self.scale)
         self._retrace(None)
         self.on(self.frame)
         self.on(self.solver, self._retrace)
@@ -185,13 +319,16 @@ class PathApp(App):
 
         tr = trace_path(self.chain, self.path, method=self.solver.value)
         self.trace = tr
+        self._limits = vik._path_limits(self.chain, self.path, tr)  # the view frames every pose of the trace
         self.info.value = (f"{self.solver.value}: all {self.points} points within 1e-6: {tr.all_converged}, worst error "
                            f"{tr.worst_error:.1e}, largest joint jump {tr.max_jump:.3f} rad, {1e3 * tr.seconds:.0f} ms")
 
     def draw(self) -> None:
         with self.lock:
-            trace, k = self.trace, self.frame.value - 1
-        self.show_figure(self.image, path_figure(self.chain, self.path, trace, k, self.pen_down), dpi=80)
+            trace, k, limits = self.trace, self.frame.value - 1, self._limits
+        ax = self.live.fig.axes[0]
+        self.show_png(self.image, self.live.frame(lambda: _draw_path(ax, self.chain, self.path, trace, k, self.pen_down,
+                                                                     limits)))
 
 
 def path_app(word: str = "hello", lengths=(1.0, 0.8, 0.6), points: int = 1210, method: str = "dls",
@@ -219,8 +356,9 @@ _POLES = {"pole +y (elbow up)": (0.0, 1.0, 0.0), "pole -y (knee down)": (0.0, -1
 class TubeApp(App):
     """A 3D two-bone leg on chapter 06's skinned tube: move the target and pick the pole.
 
-    Drawn with pyvista off screen where VTK renders here (one PNG per change), else with matplotlib
-    3D after a one-line notice. ``vtk=False`` forces matplotlib.
+    Drawn with pyvista off screen where VTK renders here (one plotter for the app's life, one PNG per
+    change, at 1x: software GL), else with matplotlib 3D after a one-line notice. ``vtk=False``
+    forces matplotlib.
 
     Attributes
     ----------
@@ -284,21 +422,20 @@ class TubeApp(App):
         self._bones = pv.lines_from_points(r.positions.copy())
         self._ball = pv.Sphere(radius=0.15)
         self._ball_rest = self._ball.points.copy()
+        self._pl = None  # made by the first draw, on the OpenGL thread
 
-    def _screenshot(self):
-        # A fresh off-screen plotter per frame, closed at once: no render window or trame server
-        # outlives the draw (a live trame view showed black or garbled frames after updates in
-        # headless chromium, and once lost the kernel). Runs on coursekit's OpenGL thread.
+    def _plotter(self):
+        # One off-screen plotter for the app's life, made and rendered on coursekit's OpenGL thread:
+        # a frame moves the meshes' points and renders again (40 ms here against 190 ms for a new
+        # plotter per frame). Off screen only: no render window or trame server is shown, so no
+        # live view can show black or garbled frames in a browser.
         pl = self._pv.Plotter(window_size=self.size, off_screen=True)
-        try:
-            pl.add_mesh(self._mesh, color="lightsteelblue", smooth_shading=True, opacity=0.85)
-            pl.add_mesh(self._bones, color="black", line_width=5)
-            pl.add_mesh(self._ball, color="crimson")
-            pl.add_axes()
-            pl.camera_position = [(0.5, 0.5, 16.0), (0.5, 0.5, 0.0), (0.0, 1.0, 0.0)]
-            return pl.screenshot(return_img=True)
-        finally:
-            pl.close()
+        pl.add_mesh(self._mesh, color="lightsteelblue", smooth_shading=True, opacity=0.85)  # normals follow the points
+        pl.add_mesh(self._bones, color="black", line_width=5)
+        pl.add_mesh(self._ball, color="crimson")
+        pl.add_axes()
+        pl.camera_position = [(0.5, 0.5, 16.0), (0.5, 0.5, 0.0), (0.0, 1.0, 0.0)]
+        return pl
 
     def draw(self) -> None:
         from .. import render
@@ -313,10 +450,14 @@ class TubeApp(App):
             self.show_figure(self.image, tube_figure(limb.vertices, self.faces, r, target), dpi=80)
             return
         with render.RENDER_LOCK:
-            self._mesh.points = limb.vertices
-            self._bones.points = r.positions
-            self._ball.points = self._ball_rest + np.asarray(target)
-            rgb = render.gl_call(self._screenshot)
+            if self._pl is None:
+                self._pl = render.gl_call(self._plotter)
+            for mesh, X in ((self._mesh, limb.vertices), (self._bones, r.positions),
+                            (self._ball, self._ball_rest + np.asarray(target))):
+                mesh.points[:] = X
+                mesh.Modified()  # VTK re-reads the points only when told they changed
+            self._pl.reset_camera_clipping_range()  # else a leg bent toward the camera is cut by the last frame's near plane
+            rgb = render.offscreen_image(self._pl)
         self.show_png(self.image, image_png(rgb), scale=1.0)  # software GL: 1x keeps a frame fast
 
 

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from ..figure import image_png
+from .glyphs import cache_glyphs
 
 __all__ = ["LiveFigure"]
 
@@ -43,6 +44,8 @@ def _signature(ax) -> tuple:
     for t in (ax.title, getattr(ax, "_left_title", None), getattr(ax, "_right_title", None)):
         if t is not None:
             sig.append(t.get_text())
+    if not ax.axison:  # hidden axes draw no ticks or labels: formatting them would cost milliseconds for nothing
+        return tuple(sig)
     for axis in (ax.xaxis, ax.yaxis):
         sig.append(axis.get_label_text())
         sig.append(tuple(np.round(axis.get_majorticklocs(), 12)))
@@ -86,6 +89,7 @@ class LiveFigure:
         self.dpi = float(dpi)
         fig.set_dpi(self.dpi)
         self.canvas = FigureCanvasAgg(fig)
+        cache_glyphs(self.canvas)  # a frame's texts: the same pixels as Agg's, a fraction of the time
         self._lock = threading.Lock()
         self._artists: list = []
         self._background = None
