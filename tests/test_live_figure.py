@@ -114,3 +114,15 @@ def test_title_text_draws_what_set_title_draws(top, kwargs):
     for k in range(3):
         live.frame(lambda k=k: (_curve(ax, 0.0), title_text(ax, f"step {k}")))
     assert live.full_draws == 1
+
+
+def test_a_background_comes_back_from_the_kept_ones_and_the_oldest_goes():
+    fig, ax = _canvas()
+    live = LiveFigure(fig, dpi=40)
+    live.capacity = 2
+    pngs = {}
+    for x in (10, 20, 30, 20, 10):  # 30 pushes 10 out; 20 comes back from the kept ones, 10 is drawn again
+        pngs.setdefault(x, []).append(pixels(live.frame(lambda x=x: (_curve(ax, 0.0), ax.set_xlim(0, x)))))
+    assert live.full_draws == 4 and live.restored == 1
+    for x, images in pngs.items():  # a restored background shows what a drawn one showed
+        assert all(np.array_equal(images[0], im) for im in images), x

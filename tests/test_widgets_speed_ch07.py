@@ -58,7 +58,7 @@ def test_ik_app_frames_are_ik_figure_also_from_a_cached_background():
         assert _differ(app.image.value, _ik_shown(app)) == 0
         seen.append(app.live.fig.axes[1].get_xlim())
     assert seen[1] != seen[2]  # the iteration axis changed length ...
-    assert app.live.full_draws == len(set(seen)) and app.live.cached == 2  # ... and came back from the cache
+    assert app.live.full_draws == len(set(seen)) and app.live.restored == 2  # ... and came back from the cache
 
 
 def test_ik_app_sweeping_a_slider_redraws_the_background_only_when_the_iteration_axis_changes():
@@ -115,7 +115,7 @@ def test_background_cache_keeps_the_most_recently_used_backgrounds():
     live.capacity = 2
     for x in (1, 2, 3, 2, 1):  # 3 pushes 1 out; 2 comes from the cache, 1 is drawn again
         live.frame(lambda x=x: ax.set_xlim(0, x))
-    assert live.full_draws == 4 and live.cached == 1 and len(live._cache) == 2
+    assert live.full_draws == 4 and live.restored == 1 and len(live._backgrounds) == 2
 
 
 # --------------------------------------------------------------------------------------------------
@@ -175,7 +175,7 @@ def test_path_app_plays_the_whole_word_over_one_background():
     assert _differ(app.image.value, ch07.path_figure(app.chain, app.path, app.trace, 249, app.pen_down)) == 0
     app.solver.value = "dls"
     app.draw()  # back to the first solver: its background comes from the cache
-    assert app.live.full_draws == 2 and app.live.cached == 1
+    assert app.live.full_draws == 2 and app.live.restored == 1
     assert _differ(app.image.value, ch07.path_figure(app.chain, app.path, app.trace, 249, app.pen_down)) == 0
 
 

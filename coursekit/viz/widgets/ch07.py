@@ -32,33 +32,20 @@ __all__ = ["BackgroundCache", "IKApp", "PathApp", "TubeApp", "ik_app", "path_app
 
 
 class BackgroundCache(LiveFigure):
-    """A :class:`LiveFigure` that keeps the backgrounds it has drawn, one per signature.
+    """A :class:`LiveFigure` for this chapter's figures: more backgrounds kept, and a cheaper signature.
 
     :func:`ik_figure`'s iteration axis takes one of a few lengths (:data:`IK_ITERATION_AXES`); a
-    target moved back and forth changes it often, and each change would cost a full redraw. Here a
-    background is drawn once per length and restored from the cache afterwards (and
-    :func:`path_figure`'s once per solver). Valid as long as
-    what the background holds besides the signature's items (limits, titles, ticks) does not change
-    from frame to frame, which holds for the figures of this chapter.
-
-    Attributes
-    ----------
-    cached : int
-        Backgrounds restored from the cache instead of drawn.
+    target moved back and forth changes it often, and each length keeps its background
+    (:func:`path_figure`: one per solver).
     """
 
-    #: At most this many backgrounds are kept (each is the figure's RGBA pixels: 4.6 MB for ik_figure at 2x).
+    #: Backgrounds kept (each is the figure's RGBA pixels: 4.6 MB for ik_figure at 2x).
     capacity = 8
-
-    def __init__(self, fig, dpi: float = 100.0):
-        super().__init__(fig, dpi)
-        self._cache: dict = {}
-        self.cached = 0
 
     def _signatures(self) -> tuple:
         # LiveFigure's signature asks every axis for its ticks and tick labels (about 6 ms for two
-        # panels); the ticks follow from the limits, the scale, the axes' place and the locator and
-        # formatter, so those stand in for them
+        # panels); here the ticks follow from the limits, the scale, the axes' place and the locator
+        # and formatter (no frame of this chapter sets tick labels), so those stand in for them
         sig = []
         for ax in self.fig.axes:
             sig += [ax.get_position().bounds, ax.get_xlim(), ax.get_ylim(), ax.get_visible(), ax.title.get_text(),
@@ -67,20 +54,6 @@ class BackgroundCache(LiveFigure):
                 sig += [axis.get_scale(), axis.get_label_text(), id(axis.get_major_locator()),
                         id(axis.get_major_formatter())]
         return tuple(sig)
-
-    def _draw_background(self) -> None:
-        sig = self._signatures()
-        region = self._cache.get(sig)
-        if region is None:
-            super()._draw_background()
-            if len(self._cache) >= self.capacity:
-                self._cache.pop(next(iter(self._cache)))
-            self._cache[self._signature] = self._background
-            return
-        self._cache[sig] = self._cache.pop(sig)  # most recently used last
-        self._background, self._signature = region, sig
-        self.canvas.restore_region(region)
-        self.cached += 1
 
 
 def ik_figure(chain, target, results: dict, method: str) -> Figure:

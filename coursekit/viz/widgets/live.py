@@ -66,7 +66,10 @@ class LiveFigure:
     Attributes
     ----------
     full_draws : int
-        Times the background was drawn (once at the start, again whenever a frame changed it).
+        Times the background was drawn (once at the start, again whenever a frame changed it to a
+        state not among the :attr:`capacity` kept).
+    restored : int
+        Times a kept background was restored instead.
     frames : int
         Frames made.
 
@@ -82,6 +85,11 @@ class LiveFigure:
     True
     """
 
+    #: Backgrounds kept, one per signature (each is the figure's RGBA pixels, a few MB at 2x): a frame
+    #: that brings the axes back to an earlier state (a title back to its old text, limits back to
+    #: their old values) restores that background instead of drawing it again.
+    capacity: int = 4
+
     def __init__(self, fig, dpi: float = 100.0):
         from matplotlib.backends.backend_agg import FigureCanvasAgg
 
@@ -94,7 +102,9 @@ class LiveFigure:
         self._artists: list = []
         self._background = None
         self._signature: tuple | None = None
+        self._backgrounds: dict[tuple, Any] = {}
         self.full_draws = 0
+        self.restored = 0
         self.frames = 0
 
     # -- the two kinds of drawing ------------------------------------------------------------------
@@ -103,6 +113,14 @@ class LiveFigure:
         return tuple(_signature(ax) for ax in self.fig.axes)
 
     def _draw_background(self) -> None:
+        signature = self._signatures()
+        kept = self._backgrounds.pop(signature, None)
+        if kept is not None:
+            self._backgrounds[signature] = kept  # the most recently used last
+            self._background, self._signature = kept, signature
+            self.canvas.restore_region(kept)
+            self.restored += 1
+            return
         for a in self._artists:
             a.set_animated(True)  # a full draw skips animated artists: they are the frame's, not the background's
         self.canvas.draw()
@@ -112,6 +130,9 @@ class LiveFigure:
         self._background = self.canvas.copy_from_bbox(self.fig.bbox)
         self._signature = self._signatures()
         self.full_draws += 1
+        if len(self._backgrounds) >= max(1, self.capacity):
+            self._backgrounds.pop(next(iter(self._backgrounds)))  # the least recently used
+        self._backgrounds[self._signature] = self._background
 
     def frame(self, draw: Callable[[], Any] | None = None) -> bytes:
         """Remove the last frame's artists, run ``draw`` (which adds this frame's), and return the PNG.
