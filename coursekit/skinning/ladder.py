@@ -390,7 +390,8 @@ def compile_times(timeout: float = 600.0) -> tuple[dict[str, float], dict[str, f
 
     compiled.require()
     here = compiled.warm_up()
-    stats = [compiled._kernel(name).stats for name in _METHODS]
+    kernels: list[Any] = [compiled._kernel(name) for name in _METHODS]  # numba dispatchers
+    stats = [k.stats for k in kernels]
     cached_before = all(sum(st.cache_hits.values()) > 0 and not sum(st.cache_misses.values()) for st in stats)
     out = subprocess.run([sys.executable, "-c", _WARM_CHILD], capture_output=True, text=True, timeout=timeout)
     if out.returncode != 0 or not out.stdout.strip():
