@@ -269,10 +269,10 @@ def _run_all(page) -> None:
         # run), run all, and try again if no cell started.
         first = page.locator(".jp-Notebook .jp-Cell").first
         _dismiss_dialogs(page)
-        first.scroll_into_view_if_needed()
         try:
+            first.scroll_into_view_if_needed(timeout=20_000)
             first.click(timeout=20_000)
-        except Exception:  # playwright's TimeoutError: a dialog came up in between; close it, try again
+        except Exception:  # a dialog came up in between, or the notebook re-rendered the cell: try again
             continue
         _menu(page, "Edit", "Clear Outputs of All Cells")
         try:
