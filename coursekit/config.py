@@ -146,7 +146,8 @@ def in_ci() -> bool:
     return os.environ.get("CI", "").strip().lower() not in ("", "0", "false", "no")
 
 
-_DEV_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+#: Where a source checkout finds the course data when COURSEKIT_DATA_DIR is not set: shared/data beside it.
+CHECKOUT_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 
 
 def data_dir() -> Path | None:
@@ -154,7 +155,7 @@ def data_dir() -> Path | None:
     explicit = path("COURSEKIT_DATA_DIR")
     if explicit is not None:
         return explicit
-    return _DEV_DATA if _DEV_DATA.is_dir() else None
+    return CHECKOUT_DATA if CHECKOUT_DATA.is_dir() else None
 
 
 def cache_dir() -> Path:

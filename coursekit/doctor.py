@@ -223,7 +223,7 @@ def _data_check() -> Check:
                                      f"real assets are read from the cache {cache} where downloaded")
     local = config.data_dir()
     if local is None:
-        return Check("data", "ok", f"no data folder (COURSEKIT_DATA_DIR is not set and {config._DEV_DATA} does not "
+        return Check("data", "ok", f"no data folder (COURSEKIT_DATA_DIR is not set and {config.CHECKOUT_DATA} does not "
                                    f"exist): real assets are read from the cache {cache} where downloaded; every "
                                    "lesson runs without them (coursekit's own stand-ins)")
     if folder is not None:

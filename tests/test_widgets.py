@@ -106,9 +106,6 @@ def _candy():
 #: of the height, and an app's controls up to 200 px). The browser test checks the real layout.
 FIT_CSS = (1100, 560)
 
-#: The PNG pixels per CSS pixel of each app's image, where it is not 2 (none now: the 3D views too render at 2x).
-SCALES: dict[str, float] = {}
-
 APPS = {"ch01": _sprite, "ch02": _puppet, "ch02b": _gimbal, "ch03": _combine, "ch04": _bind_pose, "ch05": _rigid, "ch06": _weighted,
         "ch07-ik": _ik, "ch07-path": _path, "ch07-tube": _tube, "ch08": _dual, "ch09": _candy}
 
@@ -120,8 +117,8 @@ def test_app_constructs_headless_and_redraws_once_per_change(chapter):
     assert app.redraws.count == 1  # the first frame, drawn by the constructor
     first = image.value
     assert _decoded_size(first) == png_size(first) == size
-    scale = SCALES.get(chapter, 2.0)
-    assert app.scale == 2.0  # matplotlib figures are drawn at twice their CSS size
+    scale = 2.0  # every app's image, the 3D views' too, is drawn at twice its CSS size
+    assert app.scale == scale
     css = (size[0] / scale, size[1] / scale)
     # natural size, never wider; the height follows the width when a narrow page scales it down
     assert image.layout.width == f"{css[0]:g}px" and image.layout.max_width == "100%" and image.layout.height == "auto"
