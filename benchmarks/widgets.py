@@ -7,10 +7,16 @@ and then, with a 1280 x 800 viewport:
 
 - **step**: focuses the app's first slider and presses the right arrow ``--steps`` times, one step
   after the figure of the last one arrived; the latency of a step is from the key event (a capture
-  listener in the page) to the moment the image's ``src`` changes (a ``MutationObserver``), both on
+  listener in the page) to the moment the new frame is in the page (a ``MutationObserver``), both on
   the page's ``performance.now()`` clock, so the whole path counts: the widget message to the kernel,
-  the draw, the PNG back, the image swap;
-- **play**: presses the app's Play button for ``--play-seconds`` and counts the new images.
+  the draw, the frame (a PNG or the state) back, the swap or the page's draw;
+- **play**: presses the app's Play button for ``--play-seconds`` and counts the new frames.
+
+A frame is "new" when the figure's ``<img>`` changes its ``src`` (the kernel's PNG) or, for a view the
+page draws itself (a canvas or WebGL, see :func:`coursekit.viz.widgets.base.page_rendering`), when
+its ``data-ck-frame`` counter moves on. ``--renderers page,png`` (the default) measures every app
+both ways, each in a lab of its own whose kernels get ``COURSEKIT_WIDGET_RENDERER``, and prints the
+ratios of the second against the first, measured in the same run.
 
 Targets (issue 15): p95 <= 150 ms, Play >= 15 frames a second on a 2-core machine. The machine's load
 matters (other processes share the cores): the table's header prints ``os.getloadavg()``.
@@ -47,14 +53,21 @@ APPS = {
     "ch09 candy": "ck.viz.widgets.ch09.candy_wrapper_app()",
 }
 
-# Records key presses and image swaps on the page's clock; returns nothing until asked.
+# What shows an app's figure: a page-rendered view (a canvas or WebGL: its ``data-ck-frame`` counts the
+# frames it has drawn) or an ``<img>`` whose ``src`` changes with each PNG.
+_FIGURE = ".jp-OutputArea-output .ck-view, .jp-OutputArea-output img"
+
+# Records key presses and new frames on the page's clock; returns which kind of figure it watches.
 _WATCH = """() => {
-  const out = document.querySelector('.jp-OutputArea-output img');
+  const out = document.querySelector('.jp-OutputArea-output .ck-view')
+           || document.querySelector('.jp-OutputArea-output img');
+  if (out === null) return null;
   window.__ck = {keys: [], swaps: []};
   document.addEventListener('keydown', () => window.__ck.keys.push(performance.now()), true);
+  const page = out.classList.contains('ck-view');
   new MutationObserver(() => window.__ck.swaps.push(performance.now()))
-    .observe(out, {attributes: true, attributeFilter: ['src']});
-  return out !== null;
+    .observe(out, {attributes: true, attributeFilter: [page ? 'data-ck-frame' : 'src']});
+  return page ? 'page' : 'png';
 }"""
 
 
@@ -68,8 +81,8 @@ def _notebook(root: Path, name: str, expression: str) -> str:
 
 
 def _measure(page, steps: int, play_seconds: float) -> dict:
-    row: dict = {"steps": [], "fps": None}
-    if not page.evaluate(_WATCH):
+    row: dict = {"steps": [], "fps": None, "mode": page.evaluate(_WATCH)}
+    if row["mode"] is None:
         return row
     handle = page.locator(".widget-slider .noUi-handle").first
     if handle.count():
@@ -102,6 +115,8 @@ def main(argv=None) -> int:
     parser.add_argument("--steps", type=int, default=20)
     parser.add_argument("--play-seconds", type=float, default=5.0)
     parser.add_argument("--only", default="", help="comma-separated name prefixes, e.g. ch04,ch06")
+    parser.add_argument("--renderers", default="page,png",
+                        help="COURSEKIT_WIDGET_RENDERER values to measure, in one run each (ratios against the first)")
     args = parser.parse_args(argv)
     sys.path.insert(0, str(REPO / "tests"))
     try:
@@ -112,53 +127,71 @@ def main(argv=None) -> int:
 
     wanted = [w.strip() for w in args.only.split(",") if w.strip()]
     apps = {k: v for k, v in APPS.items() if not wanted or any(k.startswith(w) for w in wanted)}
+    renderers = [r.strip() for r in args.renderers.split(",") if r.strip()]
+    table: dict[str, dict] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        root, home = Path(tmp) / "root", Path(tmp) / "home"
+        root = Path(tmp) / "root"
         root.mkdir()
         paths = {name: _notebook(root, name, expr) for name, expr in apps.items()}
-        lab = tb.Lab(root, home)
-        rows = {}
-        try:
-            with tb.launched() as browser:
-                for name, path in paths.items():
-                    context = browser.new_context(viewport={"width": 1280, "height": 800})
-                    page = context.new_page()
-                    page.set_default_timeout(120_000)
-                    try:
-                        tb._open(page, lab, path)
-                        tb._run_all(page)
-                        page.locator(".jp-OutputArea-output img").first.wait_for(state="visible")
-                        page.wait_for_timeout(1000)
-                        rows[name] = _measure(page, args.steps, args.play_seconds)
-                    except Exception as exc:  # one app that cannot run (no data) is a row, not the end
-                        rows[name] = {"error": f"{type(exc).__name__}: {str(exc).splitlines()[0][:80]}"}
-                    finally:
-                        context.close()
-                        lab.delete_sessions()
-                    _print_row(name, rows[name])
-                browser.close()
-        finally:
-            lab.stop()
+        with tb.launched() as browser:
+            for renderer in renderers:
+                print(f"\nCOURSEKIT_WIDGET_RENDERER={renderer}")
+                print(f"{'widget':<16} {'steps':>5} {'p50 ms':>8} {'p95 ms':>8} {'play fps':>9}  figure")
+                lab = tb.Lab(root, Path(tmp) / f"home-{renderer}", extra_env={"COURSEKIT_WIDGET_RENDERER": renderer})
+                try:
+                    for name, path in paths.items():
+                        table.setdefault(name, {})[renderer] = row = _run_app(tb, browser, lab, path, args)
+                        _print_row(name, row)
+                finally:
+                    lab.stop()
+            browser.close()
+    if len(renderers) > 1:
+        _print_ratios(table, renderers)
     print(f"\nload average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} {os.getloadavg()[2]:.2f} on "
           f"{os.cpu_count()} cores; targets: step p95 <= 150 ms, Play >= 15 fps")
     return 0
 
 
-_HEADER = False
+def _run_app(tb, browser, lab, path: str, args) -> dict:
+    context = browser.new_context(viewport={"width": 1280, "height": 800})
+    page = context.new_page()
+    page.set_default_timeout(120_000)
+    try:
+        tb._open(page, lab, path)
+        tb._run_all(page)
+        page.locator(_FIGURE).first.wait_for(state="visible")
+        page.wait_for_timeout(1000)
+        return _measure(page, args.steps, args.play_seconds)
+    except Exception as exc:  # one app that cannot run (no data) is a row, not the end
+        return {"error": f"{type(exc).__name__}: {str(exc).splitlines()[0][:80]}"}
+    finally:
+        context.close()
+        lab.delete_sessions()
+
+
+def _print_ratios(table: dict, renderers: list[str]) -> None:
+    """Each renderer's step p95 and Play rate against the first one's, measured in the same run."""
+    base = renderers[0]
+    print(f"\n{'widget':<16} " + " ".join(f"{r + ' p95/' + base:>16} {r + ' fps/' + base:>16}" for r in renderers[1:]))
+    for name, rows in table.items():
+        cells = []
+        for r in renderers[1:]:
+            a, b = rows.get(base, {}), rows.get(r, {})
+            p95 = [np.percentile(x["steps"], 95) if x.get("steps") else None for x in (a, b)]
+            fps = [x.get("fps") for x in (a, b)]
+            cells.append(f"{p95[1] / p95[0]:16.2f}" if None not in p95 else f"{'n/a':>16}")
+            cells.append(f"{fps[1] / fps[0]:16.2f}" if None not in fps and fps[0] else f"{'n/a':>16}")
+        print(f"{name:<16} " + " ".join(cells))
 
 
 def _print_row(name: str, row: dict) -> None:
-    global _HEADER
-    if not _HEADER:
-        print(f"{'widget':<16} {'steps':>5} {'p50 ms':>8} {'p95 ms':>8} {'play fps':>9}")
-        _HEADER = True
     if "error" in row:
         print(f"{name:<16} {row['error']}")
         return
     s = np.asarray(row["steps"], dtype=float)
     p50, p95 = (f"{np.percentile(s, q):8.0f}" for q in (50, 95)) if len(s) else ("     n/a",) * 2
     fps = f"{row['fps']:9.1f}" if row["fps"] is not None else "      n/a"
-    print(f"{name:<16} {len(s):>5} {p50} {p95} {fps}", flush=True)
+    print(f"{name:<16} {len(s):>5} {p50} {p95} {fps}  {row['mode']}", flush=True)
 
 
 if __name__ == "__main__":

@@ -157,6 +157,35 @@ def test_check_failure_shows_input_expected_actual_hint(toy, capsys):
     assert "largest difference" in out and "Traceback" not in out
 
 
+def test_check_report_in_a_notebook_wraps_between_words_and_keeps_the_text(toy):
+    from coursekit.grading.check import CheckText
+
+    text = check_report("99.add", lambda a, b: np.asarray(a, dtype=float) - b).text()
+    shown = CheckText(text)
+    assert repr(shown) == text == str(shown)  # text/plain is the printed report, unchanged
+    html = shown._repr_html_()
+    assert "break-all" not in html and "word-break:normal" in html
+    assert html.count("<div style=") == len(text.splitlines())  # one block per line, its indent kept
+    assert "<b style='color:#b00020'>[FAIL]</b> two numbers" in html
+    assert "<b style='color:#1a7f37'>[pass]</b> two numbers" in CheckText(check_report("99.add", _add).text())._repr_html_()
+    assert "<script" not in CheckText("<script>x</script>")._repr_html_()  # the report's text is escaped
+
+
+def test_check_displays_html_in_a_kernel():
+    import nbformat
+    from nbclient import NotebookClient
+
+    nb = nbformat.v4.new_notebook()
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nb.cells = [nbformat.v4.new_code_cell(
+        "import coursekit as ck, numpy as np\n"
+        "ck.grading.check('01.uv_offset', lambda *a, **k: np.zeros(2))")]
+    NotebookClient(nb, timeout=120).execute()
+    (out,) = nb.cells[0].outputs
+    assert out.output_type == "display_data" and "ck-check" in out.data["text/html"]
+    assert out.data["text/plain"].startswith("Check 01.uv_offset")
+
+
 def test_check_stub_is_not_attempted(toy, capsys):
     def add(a, b):
         """Sum."""

@@ -247,6 +247,24 @@ def test_weights_get_a_colour_bar_and_one_weight_per_vertex_a_legend():
     assert not lbs_only.legends and [a for a in lbs_only.axes if a.get_label() == "<colorbar>"]
 
 
+def test_a_long_rigid_legend_names_the_highlighted_joint_and_counts_the_rest():
+    from coursekit.viz.skinning import _LEGEND_MAX, _legend_entries, _legend_rows
+
+    asset = ck.data.character()
+    names = [n for n, _ in _legend_entries(asset)]
+    assert len(names) > _LEGEND_MAX  # else this test shows nothing
+    for joint in (None, names[0], names[-1]):
+        shown, more = _legend_rows(asset, joint)
+        assert len(shown) == _LEGEND_MAX and more == len(names) - _LEGEND_MAX
+        if joint is not None:
+            assert joint in [n for n, _ in shown]
+    fig = ck.viz.plot_methods(asset, None, 0.0, methods=("rigid",), joint=names[-1])
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert names[-1] in labels and labels[-1] == f"... {len(names) - _LEGEND_MAX} more"
+    small, none_left = _legend_rows(ck.data.robot_arm())
+    assert none_left == 0 and len(small) == len(_legend_entries(ck.data.robot_arm()))
+
+
 def test_3d_panels_keep_their_labels_inside_the_figure():
     fig = ck.viz.plot_frames(ck.data.robot_arm(), "wave", (0.0, 1.0, 2.0), method="rigid", joint="elbow")
     fig.canvas.draw()

@@ -202,4 +202,56 @@ def check(task_id: str, func: Callable) -> None:
         text = check_report(task_id, func).text()
     except BaseException as exc:  # noqa: BLE001 - the promise is: never raise in a check cell
         text = f"Check {task_id}: the check itself failed ({type(exc).__name__}: {exc}); please report this"
-    print(text)
+    show_text(text)
+
+
+#: Line starts that get a colour in the notebook: what a student scans the report for.
+_MARKS = {"[pass]": "#1a7f37", "[FAIL]": "#b00020", "[ERROR]": "#b00020"}
+
+
+class CheckText:
+    """A check's report as a notebook shows it: the plain text, and HTML that wraps between words.
+
+    JupyterLab shows printed text with ``word-break: break-all``, so in a narrow cell a long line
+    breaks inside words ("expec / ted"). The HTML keeps each line's indent, wraps its continuation
+    under its own text (a hanging indent) and breaks a word only when it is longer than the line.
+    """
+
+    def __init__(self, text: str):
+        self.text = str(text)
+
+    def __repr__(self) -> str:
+        return self.text
+
+    __str__ = __repr__
+
+    def _repr_html_(self) -> str:
+        import html
+
+        rows = []
+        for line in self.text.splitlines():
+            body = line.lstrip(" ")
+            indent = len(line) - len(body)
+            colour = next((c for mark, c in _MARKS.items() if body.startswith(mark)), None)
+            escaped = html.escape(body)
+            if colour is not None:
+                mark = next(m for m in _MARKS if body.startswith(m))
+                escaped = f"<b style='color:{colour}'>{html.escape(mark)}</b>{html.escape(body[len(mark):])}"
+            rows.append(f"<div style='margin-left:{indent}ch;padding-left:2ch;text-indent:-2ch'>{escaped or '&nbsp;'}</div>")
+        return ("<div class='ck-check' style='font-family:var(--jp-code-font-family,monospace);"
+                "font-size:var(--jp-code-font-size,13px);line-height:1.35;white-space:pre-wrap;"
+                "word-break:normal;overflow-wrap:anywhere'>" + "".join(rows) + "</div>")
+
+
+def show_text(text: str) -> None:
+    """Print ``text``, or in a notebook display it as :class:`CheckText` (wrapped between words)."""
+    import sys
+
+    shell = sys.modules.get("IPython")
+    ip = shell.get_ipython() if shell is not None else None
+    if getattr(ip, "kernel", None) is not None:  # a notebook's kernel; a terminal IPython prints
+        from IPython.display import display
+
+        display(CheckText(text))
+    else:
+        print(text)

@@ -182,6 +182,19 @@ def _legend_entries(asset: SkinnedAsset, joint=None) -> list[tuple[str, np.ndarr
     return entries
 
 
+def _legend_rows(asset: SkinnedAsset, joint=None) -> tuple[list[tuple[str, np.ndarray]], int]:
+    """The rigid bind legend's rows (at most ``_LEGEND_MAX``, the highlighted joint always among them) and how many are left out."""
+    entries = _legend_entries(asset, joint)
+    if len(entries) <= _LEGEND_MAX:
+        return entries, 0
+    shown = entries[:_LEGEND_MAX]
+    if joint is not None:
+        name = asset.hierarchy.names[asset.hierarchy.index(joint)]
+        if all(n != name for n, _ in shown):
+            shown = shown[:-1] + [next(e for e in entries if e[0] == name)]
+    return shown, len(entries) - len(shown)
+
+
 def add_key(fig, scenes) -> None:
     """The figure's key: a colour bar where colour is a weight, a legend of joints where it is the rigid bind's joint.
 
@@ -202,11 +215,10 @@ def add_key(fig, scenes) -> None:
     rigid = [sc for sc in scenes if sc.categorical]
     weighted = [sc for sc in scenes if not sc.categorical and sc.joint is not None]
     if rigid:
-        entries = _legend_entries(rigid[0].asset, rigid[0].joint)
-        shown = entries[:_LEGEND_MAX]
+        shown, more = _legend_rows(rigid[0].asset, rigid[0].joint)
         handles = [Patch(facecolor=c, edgecolor="0.3", linewidth=0.4, label=name) for name, c in shown]
-        if len(entries) > len(shown):
-            handles.append(Patch(facecolor="white", edgecolor="white", label=f"... {len(entries) - len(shown)} more"))
+        if more:
+            handles.append(Patch(facecolor="white", edgecolor="white", label=f"... {more} more"))
         title = "joint (rigid bind)" if rigid[0].joint is None else f"joint (rigid bind);\n{rigid[0]._joint_name()} highlighted"
         fig.legend(handles=handles, loc="center left", bbox_to_anchor=(0.0, 0.5), fontsize=7, title=title,
                    title_fontsize=7, frameon=False)
@@ -524,9 +536,10 @@ class SkinnedScene:
             rgba = rigid_face_colors(self.asset, self._faces, self.joint)
             self.mesh.cell_data["joint colour"] = (255 * rgba[:, :3]).round().astype(np.uint8)
             self.mesh_actor = self.plotter.add_mesh(self.mesh, scalars="joint colour", rgb=True, preference="cell")
-            entries = _legend_entries(self.asset, self.joint)[:_LEGEND_MAX]
-            self._legend = self.plotter.add_legend([[name, col[:3]] for name, col in entries], bcolor="white",
-                                                   size=(0.22, min(0.06 * len(entries), 0.8)), loc="upper right",
+            entries, more = _legend_rows(self.asset, self.joint)
+            rows = [[name, col[:3]] for name, col in entries] + ([[f"... {more} more", (0.45, 0.45, 0.45)]] if more else [])
+            self._legend = self.plotter.add_legend(rows, bcolor="white",
+                                                   size=(0.22, min(0.06 * len(rows), 0.8)), loc="upper right",
                                                    face="rectangle")
         elif c is not None:
             self.mesh.point_data["weight"] = c
