@@ -93,9 +93,10 @@ def _array(x: ArrayLike, name: str, last: tuple[int, ...]) -> np.ndarray:
     return a
 
 
-def _first_bad(mask: np.ndarray) -> str:
+def _at_index(mask: np.ndarray) -> str:
+    """`` at index (i, j)`` of the first True entry of ``mask``; nothing for a single item (a 0-d mask)."""
     idx = np.argwhere(mask)[0]
-    return str(tuple(int(i) for i in idx)) if idx.size else "()"
+    return f" at index {tuple(int(i) for i in idx)}" if idx.size else ""
 
 
 # --------------------------------------------------------------------------------------------------
@@ -151,7 +152,7 @@ def quat_normalize(q: ArrayLike, name: str = "q") -> np.ndarray:
     zero = n[..., 0] < _EPS
     if np.any(zero):
         raise QuaternionError(
-            f"{name}: quaternion at index {_first_bad(zero)} has zero length and encodes no rotation "
+            f"{name}: quaternion{_at_index(zero)} has zero length and encodes no rotation "
             "(use (1, 0, 0, 0) for 'no rotation')"
         )
     return q / n
@@ -180,7 +181,7 @@ def quat_from_axis_angle(axis: ArrayLike, angle: ArrayLike) -> np.ndarray:
         raise ShapeError("angle: contains NaN or infinity")
     n = np.linalg.norm(axis, axis=-1, keepdims=True)
     if np.any(n < _EPS):
-        raise QuaternionError(f"axis: zero-length axis at index {_first_bad(n[..., 0] < _EPS)}; give a direction")
+        raise QuaternionError(f"axis: zero-length axis{_at_index(n[..., 0] < _EPS)}; give a direction")
     unit = axis / n
     half = 0.5 * angle[..., None]
     xyz = unit * np.sin(half)
@@ -315,7 +316,7 @@ def quat_inverse(q: ArrayLike) -> np.ndarray:
     q = _array(q, "q", (4,))
     n2 = np.sum(q * q, axis=-1, keepdims=True)
     if np.any(n2 < _EPS**2):
-        raise QuaternionError(f"q: quaternion at index {_first_bad(n2[..., 0] < _EPS**2)} is zero and has no inverse")
+        raise QuaternionError(f"q: quaternion{_at_index(n2[..., 0] < _EPS**2)} is zero and has no inverse")
     return quat_conjugate(q) / n2
 
 
@@ -520,7 +521,7 @@ def quat_nlerp(a: ArrayLike, b: ArrayLike, t: ArrayLike, shortest: bool = True) 
     n = np.linalg.norm(q, axis=-1, keepdims=True)
     if np.any(n < _EPS):
         raise QuaternionError(
-            f"nlerp: the blend at index {_first_bad(n[..., 0] < _EPS)} is zero: b = -a (the same rotation, opposite "
+            f"nlerp: the blend{_at_index(n[..., 0] < _EPS)} is zero: b = -a (the same rotation, opposite "
             "signs) cancels at t = 1/2; use shortest=True, which flips b first"
         )
     return q / n
@@ -598,7 +599,7 @@ def matrix_to_trs(m: ArrayLike, shear_tol: float = 1e-4) -> tuple[np.ndarray, np
     a = m[..., :3, :3]
     s = np.linalg.norm(a, axis=-2)
     if np.any(s < _EPS):
-        raise MatrixError(f"m: matrix at index {_first_bad(np.any(s < _EPS, axis=-1))} has a zero scale; no rotation to recover")
+        raise MatrixError(f"m: matrix{_at_index(np.any(s < _EPS, axis=-1))} has a zero scale; no rotation to recover")
     unit = a / np.linalg.norm(a, axis=-2, keepdims=True)
     gram = np.swapaxes(unit, -1, -2) @ unit
     # A sheared block has non-orthogonal columns: no T R S reproduces it, so say so instead of
@@ -606,7 +607,7 @@ def matrix_to_trs(m: ArrayLike, shear_tol: float = 1e-4) -> tuple[np.ndarray, np
     sheared = np.abs(gram - np.eye(3)).max(axis=(-1, -2)) > shear_tol
     if np.any(sheared):
         raise MatrixError(
-            f"m: matrix at index {_first_bad(sheared)} has shear (its 3x3 columns are not orthogonal), "
+            f"m: matrix{_at_index(sheared)} has shear (its 3x3 columns are not orthogonal), "
             "so it is not T R S; remove the shear or keep the matrix as it is"
         )
     det = np.linalg.det(a)
@@ -904,7 +905,7 @@ def dq_normalize(dq: ArrayLike) -> np.ndarray:
     n = np.linalg.norm(q, axis=-1, keepdims=True)
     if np.any(n < _EPS):
         raise DualQuaternionError(
-            f"dq: dual quaternion at index {_first_bad(n[..., 0] < _EPS)} has a zero real part and encodes no "
+            f"dq: dual quaternion{_at_index(n[..., 0] < _EPS)} has a zero real part and encodes no "
             "transform (the identity is (1, 0, 0, 0, 0, 0, 0, 0))"
         )
     q = q / n
@@ -982,7 +983,7 @@ def _unit_dq(dq: ArrayLike, name: str) -> np.ndarray:
     bad = ~dq_is_unit(a, atol=1e-6)
     if np.any(bad):
         raise DualQuaternionError(
-            f"{name}: the dual quaternion at index {_first_bad(bad)} is not unit (|q| = 1 and q·r = 0 are both needed "
+            f"{name}: the dual quaternion{_at_index(bad)} is not unit (|q| = 1 and q·r = 0 are both needed "
             "for a rigid motion); call coursekit.transforms.dq_normalize first"
         )
     return a

@@ -201,6 +201,8 @@ def test_jacobian_columns_figure():
     _not_blank(fig)
     ax = fig.axes[0]
     assert ax.get_xlabel() and ax.get_ylabel()
+    fig.canvas.draw()  # the key is below the axes, covering no arrow
+    assert ax.get_legend().get_window_extent().y1 < ax.get_window_extent().y0
 
 
 def test_fabrik_passes_figure():
@@ -208,6 +210,11 @@ def test_fabrik_passes_figure():
     assert len(fig.axes) == 5
     _not_blank(fig)
     assert all(ax.get_xlabel() == "x" and ax.get_ylabel() == "y" for ax in fig.axes)
+    # five panels in rows of three: the key sits in the sixth slot, over no panel
+    fig.canvas.draw()
+    key = fig.legends[0].get_window_extent()
+    assert not any(key.overlaps(ax.get_window_extent()) for ax in fig.axes)
+    assert len({round(ax.get_position().y0, 3) for ax in fig.axes}) == 2
     with pytest.raises(IKError, match="iterations"):
         ck.viz.plot_fabrik_passes(ik.PlanarChain([1.0]), [0.0], [0.5, 0.5], iterations=9)
 

@@ -435,14 +435,17 @@ def draw_jacobian_columns(ax, chain, angles, scale: float = 0.5) -> list:
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")
-    ax.legend(fontsize=7, loc="upper left")
+    # below the axes: inside, it would cover whichever arrow points at its corner
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2, frameon=False)
     _label_xy(ax)
     return out
 
 
 def plot_jacobian_columns(chain, angles, scale: float = 0.5):
     """:func:`draw_jacobian_columns` in a new Figure, titled with the matrix's singular values."""
-    fig = _new_figure((6.5, 5))
+    from .figure import Figure
+
+    fig = Figure(figsize=(6.5, 5.6), layout="constrained")  # the layout makes room for the legend below
     ax = fig.subplots()
     draw_jacobian_columns(ax, chain, angles, scale)
     sv = np.linalg.svd(chain.jacobian(angles), compute_uv=False)
@@ -481,8 +484,12 @@ def plot_fabrik_passes(chain, angles, target, iterations: int = 2):
     for k in range(iterations):
         F, B = fabrik_passes(stages[-1][1], t)
         stages += [(f"iteration {k + 1}, forward pass", F), (f"iteration {k + 1}, backward pass", B)]
-    fig = _new_figure((3.3 * len(stages), 3.6))
-    axes = fig.subplots(1, len(stages), sharex=True, sharey=True)
+    # at most three panels a row: five in one row would be shrunk to a third of their size in a notebook
+    cols = min(3, len(stages))
+    rows = -(-len(stages) // cols)
+    fig = _new_figure((3.3 * cols, 2.9 * rows))
+    grid = np.atleast_1d(fig.subplots(rows, cols, sharex=True, sharey=True, squeeze=False).ravel())
+    axes, spare = grid[:len(stages)], grid[len(stages):]
     allp = np.vstack([p for _, p in stages] + [t[None]])
     lo, hi = allp.min(axis=0) - 0.3, allp.max(axis=0) + 0.3
     for j, (ax, (title, Q)) in enumerate(zip(axes, stages)):
@@ -493,17 +500,25 @@ def plot_fabrik_passes(chain, angles, target, iterations: int = 2):
         col = "C1" if forward else "C0"
         ax.plot(Q[:, 0], Q[:, 1], "-o", color=col, lw=2.5, ms=5, label="joints $p_i$")
         for i, q in enumerate(Q):
-            ax.annotate(f"$p_{i}$", q, textcoords="offset points", xytext=(5, 5), fontsize=8, color=col)
+            ax.annotate(f"$p_{i}$", q, textcoords="offset points", xytext=(5, 5), fontsize=9, color=col)
         ax.plot(*t, "x", color="C3", ms=10, mew=2, label="target t")
         ax.plot(0, 0, "s", color="k", ms=6, mfc="none", label="base $p_0$ (fixed)")
         err = float(np.linalg.norm(Q[-1] - t))
-        ax.set_title(f"{title}\n|p_n - t| = {err:.2g}", fontsize=9)
+        ax.set_title(f"{title}\n$|p_n - t|$ = {err:.2g}", fontsize=10)
         ax.set_xlim(lo[0], hi[0])
         ax.set_ylim(lo[1], hi[1])
         ax.set_aspect("equal")
         _label_xy(ax)
-    axes[-1].legend(fontsize=7, loc="lower right")
+    if not len(spare):
+        axes[-1].legend(fontsize=8, loc="lower right")
     fig.tight_layout()
+    if len(spare):
+        # the key in the middle of the empty slot, clear of every chain; the slot's axes go
+        box = spare[0].get_position()
+        for ax in spare:
+            ax.remove()
+        fig.legend(*axes[-1].get_legend_handles_labels(), fontsize=10, loc="center",
+                   bbox_to_anchor=(box.x0 + box.width / 2, box.y0 + box.height / 2))
     return fig
 
 

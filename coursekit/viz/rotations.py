@@ -173,6 +173,28 @@ def _clean_3d(ax, lim: float = 1.1, elev: float = 22.0, azim: float = -58.0) -> 
     ax.view_init(elev=elev, azim=azim)
 
 
+def _clearest_view(ax, points: np.ndarray, elevs=(20.0, 35.0, 50.0), azims=tuple(range(-150, 180, 15))):
+    """The ``(elev, azim)`` among a few whose projection keeps ``points`` (label anchors) farthest apart.
+
+    Labels at fixed 3D points collide in some views (an image axis seen end-on beside a world
+    axis); the view that maximizes the smallest projected distance between any two keeps them apart.
+    Ties go to the first candidate, so the choice is repeatable.
+    """
+    from mpl_toolkits.mplot3d import proj3d
+
+    best, view = -1.0, (elevs[0], float(azims[0]))
+    for elev in elevs:
+        for azim in azims:
+            ax.view_init(elev=elev, azim=azim)
+            x, y, _ = proj3d.proj_transform(*np.asarray(points, dtype=np.float64).T, ax.get_proj())
+            p = np.column_stack([x, y])
+            d = np.linalg.norm(p[:, None] - p[None], axis=-1)
+            gap = float(d[np.triu_indices(len(p), 1)].min())
+            if gap > best + 1e-12:
+                best, view = gap, (elev, float(azim))
+    return view
+
+
 def draw_frame(ax, R: ArrayLike, origin: ArrayLike = (0.0, 0.0, 0.0), scale: float = 1.0, labels=("x", "y", "z"),
                alpha: float = 1.0, linewidth: float = 2.5) -> list:
     """Draw the columns of the rotation ``R`` as arrows from ``origin`` (x red, y green, z blue) on 3D axes.
@@ -293,7 +315,8 @@ def plot_axis_angle(axis: ArrayLike = (0.3, 0.5, 1.0), angle: float = np.radians
     ax.quiver(0, 0, 0, *(0.75 * R @ v), color=_IMAGE_COLOR, linewidth=2, arrow_length_ratio=0.15)
     ax.text(*(0.85 * v), "v", color="0.3", fontsize=10)
     ax.text(*(0.85 * R @ v), "Rv", color=_IMAGE_COLOR, fontsize=10)
-    _clean_3d(ax, 1.0, elev=50.0, azim=-60.0)  # about 40 degrees off the default axis: the circle reads as one
+    elev, azim = _clearest_view(ax, np.vstack([1.12 * np.eye(3), 1.12 * R.T, 0.85 * v, 0.85 * R @ v, 1.2 * u]))
+    _clean_3d(ax, 1.0, elev=elev, azim=azim)
     ax.legend(loc="upper left", fontsize=8)
     ax.set_title(f"{np.degrees(angle):.0f} degrees about n = {np.round(u, 2).tolist()}\n"
                  "faint: x, y, z; bold: the columns of R", fontsize=9)

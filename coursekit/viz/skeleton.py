@@ -147,7 +147,15 @@ def draw_skeleton(
         wanted = hierarchy.names if names is True else tuple(names)
         for k, name in enumerate(hierarchy.names):
             if name in wanted:
-                artists.append(ax.text(*proj(p[k]), " " + name, fontsize=7, color=color, alpha=alpha, zorder=zorder + 3))
+                # under the joint, dark on a pale box: in the bone's colour and on the bone it could not be read,
+                # and centred it stays inside a figure whose last joint is at its edge
+                style = dict(fontsize=7, color="0.15", alpha=alpha, zorder=zorder + 3,
+                             bbox=dict(boxstyle="round,pad=0.15", facecolor="white", edgecolor="none", alpha=0.75))
+                if view == "3d":  # an annotation's offset is 2D; mplot3d places text at a 3D point
+                    artists.append(ax.text(*proj(p[k]), " " + name, **style))
+                else:
+                    artists.append(ax.annotate(name, proj(p[k]), xytext=(0, -5), textcoords="offset points",
+                                               ha="center", va="top", **style))
     return artists
 
 

@@ -237,7 +237,7 @@ def controller_cells(frames, controller: KeyframeController, dt: float, count: i
 
 
 def plot_strip(asset, sheet: SpriteSheet | None = None, frames=None, controller: KeyframeController | None = None,
-               dt: float | None = None, count: int | None = None, columns: int = 9, figsize=None):
+               dt: float | None = None, count: int | None = None, columns: int = 6, figsize=None):
     """A film strip: the frames of a sequence side by side, or the frames a controller shows at steps of ``dt``.
 
     Parameters
@@ -249,7 +249,8 @@ def plot_strip(asset, sheet: SpriteSheet | None = None, frames=None, controller:
         steps, by default one pass there and back for a pingpong), each labelled with the time
         played and an arrow for the playhead's direction; the controller is untouched.
     columns : int
-        Panels per row; a longer strip wraps onto more rows.
+        Panels per row; a longer strip wraps onto more rows. Six keep a panel and its title readable in a
+        notebook (nine rows of 1.4 in are shrunk to about 60 %, 8 pt titles to 5 px).
     """
     img, sheet, credit = _unpack(asset, sheet)
     frames = list(range(min(sheet.count, 16))) if frames is None else [int(f) for f in frames]
@@ -267,7 +268,7 @@ def plot_strip(asset, sheet: SpriteSheet | None = None, frames=None, controller:
             a.set_axis_off()
             continue
         a.imshow(sheet.plane_image(img, shown[k]), interpolation="nearest")
-        a.set_title(labels[k], fontsize=8)
+        a.set_title(labels[k], fontsize=9)
         a.set_xticks([])
         a.set_yticks([])
     if credit:
@@ -362,14 +363,25 @@ def plot_interpolation(keys2d=None, samples: int = 200, figsize=(10, 4.2)):
     a0.plot(lin[:, 0], lin[:, 1], "--", color="tab:gray", lw=2, label="lerp (2 influences)")
     a0.plot(cr[:, 0], cr[:, 1], color="tab:blue", lw=2, label="Catmull-Rom (4 influences)")
     a0.plot(keys[:, 0], keys[:, 1], "o", color="crimson", ms=8, zorder=5)
+    centre = keys.mean(axis=0)
     for i, p in enumerate(keys):
-        a0.annotate(f"key {i}", p, xytext=(6, 6), textcoords="offset points", fontsize=9)
+        # outward from the loop's centre, so that the label is off the curve
+        u = (p - centre) / (np.linalg.norm(p - centre) or 1.0)
+        a0.annotate(f"key {i}", p, xytext=tuple(9 * u), textcoords="offset points", fontsize=9,
+                    ha="left" if u[0] > 0.3 else "right" if u[0] < -0.3 else "center",
+                    va="bottom" if u[1] > 0.3 else "top" if u[1] < -0.3 else "center")
     i = 1  # tangent at key 1: (p2 - p0) / 2
     tan = (keys[(i + 1) % k] - keys[(i - 1) % k]) / 2
     a0.annotate("", keys[i] + 0.5 * tan, keys[i], arrowprops=dict(arrowstyle="-|>", color="tab:blue", lw=1.5))
     a0.text(*(keys[i] + 0.5 * tan), "  tangent (p2-p0)/2", fontsize=8, color="tab:blue")
+    # room around the loop for the key labels (right of their key), and the legend under the axes: inside
+    # it would sit on the curve whatever corner it took
+    lo, hi = np.minimum(lin.min(axis=0), cr.min(axis=0)), np.maximum(lin.max(axis=0), cr.max(axis=0))
+    pad = 0.08 * (hi - lo).max()
+    a0.set_xlim(lo[0] - 4 * pad, hi[0] + 4 * pad)
+    a0.set_ylim(lo[1] - 2 * pad, hi[1] + 2 * pad)
     a0.set_aspect("equal")
-    a0.legend(fontsize=8, loc="lower left")
+    a0.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.07), ncol=2, frameon=False)
     a0.set_title("4 key poses on a loop", fontsize=10)
     a1.plot(s, lin[:, 0], "--", color="tab:gray", lw=2, label="lerp")
     a1.plot(s, cr[:, 0], color="tab:blue", lw=2, label="Catmull-Rom")
