@@ -179,6 +179,15 @@ def test_answer_in_the_kernel_explains_only_after_an_attempt(capsys):
     assert "01.nope" in capsys.readouterr().out
 
 
+def test_a_wrong_answer_is_not_told_to_try_again():
+    # a prediction tried until it is right measures nothing: the report says what the grader scores
+    wrong, right = answers.answer_report("01.predict_pingpong", -1), answers.answer_report("01.predict_pingpong", 2)
+    assert "Fix the cases above" not in wrong and "runs these cases again" not in wrong
+    assert "Read the explanation first" in wrong and "Read the explanation first" not in right
+    assert wrong.index("grader scores the answer your notebook commits") < wrong.index("Explanation: ")
+    assert right.count("the answer your notebook commits") == 1  # said once, not again beside the first answer
+
+
 @given(st.integers(0, 50), st.integers(1, 50), st.floats(-1e3, 1e3, allow_nan=False))
 def test_evaluate_agrees_with_python_arithmetic(r, R, x):
     names = {"r": r, "R": R, "x": x}

@@ -242,10 +242,13 @@ def answer(task_id: str, value) -> None:
             committed.__module__ = "__main__"
             ns.setdefault(answer_function(str(task_id)), committed)
         return
+    from .check import show_text
+
     try:
-        print(answer_report(task_id, value))
+        text = answer_report(task_id, value)
     except BaseException as exc:  # noqa: BLE001 - an answer cell never raises
-        print(f"Answer {task_id}: the check itself failed ({type(exc).__name__}: {exc}); please report this")
+        text = f"Answer {task_id}: the check itself failed ({type(exc).__name__}: {exc}); please report this"
+    show_text(text)
 
 
 def answer_report(task_id: str, value) -> str:
@@ -270,9 +273,14 @@ def answer_report(task_id: str, value) -> str:
         return value
 
     report = check_report(task_id, committed)
+    # "fix the cases above" would invite trying options until one is right: a prediction is worth
+    # what it is before the explanation, and the grader only sees the answer the notebook commits
+    report.closing = ("The grader scores the answer your notebook commits." if report.passed else
+                      "The grader scores the answer your notebook commits. Read the explanation first, and change "
+                      "your answer only once you see why this one is wrong.")
     lines = [report.text()]
     if not _same(first, value):
-        lines.append(f"  (your first answer in this session was {first!r}; the grader scores the answer the submitted notebook commits)")
+        lines.append(f"  (your first answer in this session was {first!r})")
     if task.explanation:
         lines.append("Explanation: " + task.explanation)
     return "\n".join(lines)

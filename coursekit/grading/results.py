@@ -96,6 +96,7 @@ class TaskResult:
     more_hidden: int = 0
     meta: str = ""  # "difficulty 2 of 3, about 15 minutes" (check() only)
     notes: list[str] = field(default_factory=list)  # advice that is not a failure (check() only)
+    closing: str = ""  # check() only: the report's last line instead of the default (an answer's)
 
     @property
     def passed(self) -> bool:
@@ -155,7 +156,9 @@ class TaskResult:
         # once per check, not once per failed case: the same advice repeated reads as noise
         lines += [f"  hint: {h}" for h in hints]
         lines += [f"  note: {n}" for n in self.notes]
-        if self.checked:
+        if self.checked and self.closing:
+            lines.append(self.closing)
+        elif self.checked:
             more = f"The grader runs these and {self.more_hidden} more hidden cases" if self.more_hidden else "The grader runs these cases again"
             if self.passed:
                 lines.append(f"{more}; passing here is a good sign, not yet a guarantee.")
