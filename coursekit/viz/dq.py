@@ -437,11 +437,15 @@ def show_candy(degrees: float = 180.0, motion: str = "twist", asset=None, window
         mesh.cell_data["colour"] = (STRIPE_COLOURS[stripe] * 255).astype(np.uint8)
         pl.add_mesh(mesh, scalars="colour", rgb=True, show_edges=True, edge_color="gray", line_width=0.5)
         pl.add_text(f"{name}, {motion} {degrees:.0f} deg", font_size=10)
+        # the view direction stays; the distance fits both meshes (a tube bent 90 degrees rises out of the
+        # rest pose's frame), the same in both panels
         pl.camera_position = [(2.0, 3.5, 7.5), (2.0, 0.4, 0.0), (0, 1, 0)]
+        both = np.vstack([L, D])
+        pl.reset_camera(bounds=np.column_stack([both.min(axis=0), both.max(axis=0)]).ravel().tolist())
     pl.link_views()
     if not show:
         return pl
-    return pl.show(jupyter_backend=render.jupyter_backend())
+    return render.show_plotter(pl)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -591,7 +595,8 @@ def plot_limb_twist(degrees: float = 135.0, asset=None, joint=None, fig=None):
     y = top.get_ylim()[1]
     top.text(0.0, y, "joint ", ha="right", va="top", fontsize=8, color="0.3")
     top.text(0.0, y, " child bone →", ha="left", va="top", fontsize=8, color="0.3")
-    fig.suptitle(f"{asset.name}: joint {h.names[j]!r} turned {degrees:.0f}° about its bone (arm near the joint)", fontsize=10)
+    what = (f"the elbow ({h.names[j]})" if joint is None else f"joint {h.names[j]}")  # the default is an elbow by name
+    fig.suptitle(f"{asset.name}: {what} turned {degrees:.0f}° about its bone (arm near the joint)", fontsize=10)
     if asset.attribution:
         fig.text(0.01, 0.01, asset.attribution, fontsize=7, color="0.4")
     fig.subplots_adjust(left=0.01, right=0.99, bottom=0.04, top=0.9, hspace=0.25)

@@ -421,3 +421,34 @@ def _render_and_grab(plotter):
 def offscreen_image(plotter):
     """Render a pyvista plotter off screen on the OpenGL thread; the frame as ``(h, w, 3) uint8``."""
     return gl_call(_render_and_grab, plotter)
+
+
+def show_plotter(plotter, **kwargs):
+    """Show a pyvista plotter in a notebook: a PNG where the backend is static, else the interactive view.
+
+    The static picture is coursekit's own PNG of the off-screen frame (small and repeatable, no widget
+    state in the stored notebook). trame's toolbar starts folded into one button: open, it covers the
+    top of the scene (a character's head, a panel's title). A backend that cannot start here gives
+    the still picture and one line saying so.
+
+    Parameters
+    ----------
+    plotter : pyvista.Plotter
+    **kwargs
+        Passed to ``plotter.show``.
+    """
+    from IPython.display import Image
+
+    from .figure import image_png
+
+    # nbconvert sets JPY_SESSION_NAME like a live JupyterLab does; honour pyvista's own variable too
+    backend = "static" if os.environ.get("PYVISTA_JUPYTER_BACKEND") == "static" else jupyter_backend()
+    if backend == "static":
+        return Image(data=image_png(offscreen_image(plotter), compress_level=6), format="png")
+    if backend == "trame":
+        kwargs["jupyter_kwargs"] = {"collapse_menu": True, **kwargs.get("jupyter_kwargs", {})}
+    try:
+        return plotter.show(jupyter_backend=backend, **kwargs)
+    except Exception as e:  # an interactive backend that cannot start here: a still image instead
+        notice(f"Note: the interactive 3D view could not start ({type(e).__name__}); showing a still image.")
+        return Image(data=image_png(offscreen_image(plotter), compress_level=6), format="png")

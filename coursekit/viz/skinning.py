@@ -27,7 +27,6 @@ from ..assets import SkinnedAsset
 from ..errors import AssetError
 from ..skinning.measure import joint_weights
 from . import render
-from .figure import image_png
 
 __all__ = [
     "setup_axes",
@@ -712,26 +711,7 @@ class SkinnedScene:
     def show(self, **kwargs):
         """Display the scene: the pyvista plotter (static PNG in CI, trame in JupyterLab) or the figure."""
         if self.backend == "pyvista":
-            import os
-
-            # nbconvert sets JPY_SESSION_NAME like a live JupyterLab does; honour pyvista's own variable too
-            backend = "static" if os.environ.get("PYVISTA_JUPYTER_BACKEND") == "static" else render.jupyter_backend()
-            if backend == "static":
-                # a plain PNG: small, repeatable, no widget state stored in the notebook
-                from IPython.display import Image
-
-                return Image(data=image_png(self.screenshot(), compress_level=6), format="png")
-            if backend == "trame":
-                # the viewer's toolbar starts folded into one button: open, it covers the top of the
-                # scene (a character's head, the colour bar's title)
-                kwargs["jupyter_kwargs"] = {"collapse_menu": True, **kwargs.get("jupyter_kwargs", {})}
-            try:
-                return self.plotter.show(jupyter_backend=backend, **kwargs)
-            except Exception as e:  # an interactive backend that cannot start here: a still image instead
-                render.notice(f"Note: the interactive 3D view could not start ({type(e).__name__}); showing a still image.")
-                from IPython.display import Image
-
-                return Image(data=image_png(self.screenshot(), compress_level=6), format="png")
+            return render.show_plotter(self.plotter, **kwargs)
         return self.figure
 
     def screenshot(self) -> np.ndarray:
