@@ -174,7 +174,7 @@ def plot_magnifier(asset, sheet: SpriteSheet | None = None, index: int = 0, figs
     a0.add_patch(Rectangle((0, 0), 1, 1, fill=False, lw=2, ec="navy"))
     a0.set_title("plane with default UVs (0..1)", fontsize=10)
     a0.set_xlabel("u")
-    a0.set_ylabel("v")
+    a0.set_ylabel("v", rotation=0, labelpad=8)  # upright: a turned "v" reads as ">"
     a0.set_xlim(-0.1, 1.1)
     a0.set_ylim(-0.1, 1.1)
     plot_sheet(img, sheet, index, ax=a1, numbers=sheet.count <= 36)

@@ -156,6 +156,14 @@ def _combine_cases(rng, mode, hidden):
     hint = ("concatenate: the delta's translation is measured in the node's own base frame"
             if mode == "concatenate" else "add: the delta's translation is measured in the parent's frame")
     add(a.base_pose, d, "bent arm, elbow translated by (0.3, 0, 0)", hint)
+    base = Pose.identity(1)
+    base.scale[0] = [2.0, 1.0, 1.0]
+    d = Pose.identity(1)
+    d.translation[0] = [0.5, 0.0, 0.0]
+    hint = ("concatenate: the base scale stretches the delta's translation before the base rotation turns it, "
+            "t = t_b + R_b (s_b * t_d)" if mode == "concatenate"
+            else "add: the base scale does not touch the delta's translation, t = t_b + t_d")
+    add(base, d, "base scaled 2 along x, delta translated by (0.5, 0, 0)", hint)
     rounds = 8 if hidden else 2
     for k in range(rounds):
         nn = int(rng.integers(1, 9))
