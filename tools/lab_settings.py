@@ -1,9 +1,11 @@
-"""Write JupyterLab's settings overrides into a venv: no news pop-up, no update check.
+"""Write JupyterLab's settings overrides into a venv: no news pop-up, no update check, code lines wrapped.
 
 Usage: python tools/lab_settings.py VENV
 
 The news notification asks to fetch from the internet and covers the notebook toolbar, so both the
-student's `make lab` and the browser test start without it. Existing overrides are kept.
+student's `make lab` and the browser test start without it. The lessons' code cells hold lines of up
+to about 120 characters, which a notebook beside the file browser cuts off at about 100: wrapped,
+nothing is hidden. Existing overrides are kept.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from pathlib import Path
 
 OVERRIDES = {
     "@jupyterlab/apputils-extension:notification": {"fetchNews": "false", "checkForUpdates": False},
+    "@jupyterlab/notebook-extension:tracker": {"codeCellConfig": {"lineNumbers": False, "lineWrap": True}},
 }
 
 
