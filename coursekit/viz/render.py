@@ -47,6 +47,7 @@ __all__ = [
     "pyvista",
     "jupyter_backend",
     "notice",
+    "show_plotter",
     "RENDER_LOCK",
     "offscreen_image",
     "gl_call",
