@@ -58,6 +58,9 @@ SETTINGS: dict[str, Setting] = _table(
     Setting("COURSEKIT_JUPYTER_BACKEND", None,
             "pyvista's Jupyter backend: static, trame, client or server; default: trame in a live JupyterLab, "
             "static in CI, nbval and make notebooks"),
+    Setting("COURSEKIT_WIDGET_RENDERER", None,
+            "how a live app's frames reach the page: 'page' (the browser draws them from the app's state: a canvas "
+            "for 2D, WebGL for 3D) or 'png' (the kernel renders PNGs); default: page in a live JupyterLab, png elsewhere"),
     Setting("COURSEKIT_RENDER_WINDOWS", None,
             "comma-separated VTK window classes the off-screen probe tries, in order; default: EGL then OSMesa"),
     Setting("COURSEKIT_VTKLOCAL", None, "'1' lets trame-vtklocal download VTK's WASM (off by default: no internet)"),

@@ -302,6 +302,9 @@ def _figure_bytes(cell) -> bytes:
 
     Never a screenshot of the whole output area: the slider itself is in it and moves.
     """
+    drawn = cell.locator(".jp-OutputArea-output .ck-view canvas")  # a figure the page draws (App.show_live)
+    if drawn.count():
+        return drawn.last.evaluate("c => c.toDataURL('image/png')").encode()
     images = cell.locator(".jp-OutputArea-output img")
     if images.count():
         src = images.last.get_attribute("src") or ""
@@ -409,10 +412,11 @@ def test_live_lab_gets_an_interactive_trame_view_without_noise(page, lab, tmp_pa
 # The figure's box, its natural CSS size (PNG pixels over the device-pixel ratio it was drawn for,
 # which the app writes as the width) and the slider's box, in viewport coordinates.
 _BOXES = """() => {
-  const img = [...document.querySelectorAll('.jp-OutputArea-output img')].pop();
+  const img = [...document.querySelectorAll('.jp-OutputArea-output .ck-view canvas, .jp-OutputArea-output img')].pop();
   const slider = document.querySelector('.widget-slider');
   const box = e => { const r = e.getBoundingClientRect(); return [r.left, r.top, r.right, r.bottom]; };
-  return {img: box(img), slider: box(slider), natural: [img.naturalWidth, img.naturalHeight],
+  const natural = img.tagName === 'CANVAS' ? [img.width, img.height] : [img.naturalWidth, img.naturalHeight];
+  return {img: box(img), slider: box(slider), natural,
           css: img.style.width, window: [window.innerWidth, window.innerHeight]};
 }"""
 
@@ -426,7 +430,7 @@ def test_an_app_fits_a_1280_by_800_window_at_natural_size_or_smaller(browser, la
             _open(page, lab, "scratch/app_layout.ipynb")
             _run_all(page)
             assert not _errors_in_outputs(page), _errors_in_outputs(page)
-            page.locator(".jp-OutputArea-output img").last.wait_for(state="visible")
+            page.locator(".jp-OutputArea-output .ck-view canvas, .jp-OutputArea-output img").last.wait_for(state="visible")
             page.locator(".jp-Notebook .jp-CodeCell").first.scroll_into_view_if_needed()
             page.wait_for_timeout(500)
             b = page.evaluate(_BOXES)

@@ -63,7 +63,7 @@ def _combine():
 
 def _bind_pose():
     app = ck.viz.widgets.ch04.bind_pose_app()
-    return app, app.image, (_px(11.0, 72), _px(3.9, 72)), lambda: setattr(app.sliders["l_elbow"], "value", 45)
+    return app, app.image, (_px(11.0, 90), _px(3.9, 90)), lambda: setattr(app.sliders["l_elbow"], "value", 45)
 
 
 def _rigid():

@@ -93,8 +93,8 @@ def test_ik_app_limits_toggle_switches_figures_and_the_status_lists_every_run():
 @given(st.integers(0, 20000))
 def test_iteration_axis_is_the_shortest_listed_length_that_holds_the_run(n):
     lo, hi = ch07._iteration_axis(n)
-    top = hi / 1.05
-    assert lo == pytest.approx(-0.05 * top) and top >= n
+    top = hi / 1.25
+    assert lo == -0.5 and top >= n
     shorter = [b for b in ch07.IK_ITERATION_AXES if b < top]
     assert all(b < n for b in shorter)  # no shorter listed length would do
     assert top in ch07.IK_ITERATION_AXES or top == n  # past the last listed length: the run itself

@@ -77,6 +77,31 @@ class AffineImage(AxesImage):
                 _PIL[key] = hit  # holds the array, so its id is not reused while it is here
         return hit[1]
 
+    def _grid_to_display(self) -> np.ndarray:
+        """:math:`M = T P`: the picture's pixel grid (column, row from the top) to display pixels, ``(3, 3)``."""
+        h, w = self.get_array().shape[:2]
+        l, r, b, t = self.get_extent()
+        P = np.array([[(r - l) / w, 0.0, l], [0.0, (b - t) / h, t], [0.0, 0.0, 1.0]])
+        return self.get_transform().get_affine().get_matrix() @ P
+
+    def draw(self, renderer):
+        # A renderer that draws pictures through an affine map itself (the page's canvas,
+        # coursekit.viz.widgets.canvas.Recorder) gets the picture once and M, not pixels resampled each frame.
+        picture = getattr(renderer, "draw_picture", None)
+        A = self.get_array()
+        mode = _RESAMPLE.get(str(self.get_interpolation()))
+        if (picture is None or not self.get_visible() or mode is None or A is None or A.ndim != 3
+                or not self.get_transform().is_affine):
+            return super().draw(renderer)
+        M = self._grid_to_display()
+        if np.all(np.isfinite(M)):
+            gc = renderer.new_gc()
+            self._set_gc_clip(gc)
+            gc.set_alpha(self._get_scalar_alpha())
+            picture(gc, lambda: np.ascontiguousarray(self.to_rgba(A, bytes=True)), M, mode == "BILINEAR", source=A)
+            gc.restore()
+        self.stale = False
+
     def make_image(self, renderer, magnification=1.0, unsampled=False):
         trans = self.get_transform()
         A = self.get_array()
@@ -86,9 +111,7 @@ class AffineImage(AxesImage):
         from PIL import Image
 
         h, w = A.shape[:2]
-        l, r, b, t = self.get_extent()
-        P = np.array([[(r - l) / w, 0.0, l], [0.0, (b - t) / h, t], [0.0, 0.0, 1.0]])
-        M = trans.get_affine().get_matrix() @ P
+        M = self._grid_to_display()
         det = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
         if not np.all(np.isfinite(M)) or abs(det) < 1e-300:
             return None, 0, 0, None

@@ -55,7 +55,9 @@ class CachedPixels(Artist):
         if not self.get_visible():
             return
         a = self.artist
-        if type(renderer).__name__ != "RendererAgg":
+        # Agg, and a renderer that records images for the page (coursekit.viz.widgets.canvas.Recorder),
+        # get the cached pixels; any other (a PDF, an SVG) gets the artist itself
+        if type(renderer).__name__ != "RendererAgg" and not getattr(renderer, "takes_cached_pixels", False):
             a.set_visible(True)
             try:
                 a.draw(renderer)

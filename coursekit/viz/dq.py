@@ -149,7 +149,9 @@ def draw_candy_sweep(axes, measure: CandyMeasure) -> list:
     if m.motion == "twist":
         lines += ax1.plot(m.degrees, np.abs(np.cos(np.radians(m.degrees) / 2)), "k:", label=r"$|\cos(\theta/2)|$")
     ax1.set_xlabel(f"{word} of the child bone (degrees)")
-    ax1.set_ylabel("middle ring radius / rest radius")
+    # what lbs_radius measures: a twist's middle ring keeps its centre; a bend's joint ring is measured
+    # by its least distance to the joint (the elbow caving in), as the app's readout says
+    ax1.set_ylabel("middle ring radius / rest radius" if m.motion == "twist" else "joint ring: least distance\nto the joint / rest radius")
     ax1.set_ylim(-0.05, 1.2)
     ax1.legend(loc="lower left")
     lines += ax2.plot(m.degrees, m.lbs_volume, "C3-", label="LBS") + ax2.plot(m.degrees, m.dqs_volume, "C0-", label="DQS")

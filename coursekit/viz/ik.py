@@ -192,6 +192,13 @@ def _error_axes(ax, tol: float | None = 1e-6) -> None:
     from matplotlib.ticker import LogFormatter
 
     ax.set_yscale("log")
+    # linear to 10 iterations, logarithmic after: Gauss-Newton's 5 iterations and CCD's 400 both stay readable
+    from matplotlib.ticker import FixedLocator, ScalarFormatter
+
+    ax.set_xscale("symlog", linthresh=10, linscale=1.0)
+    ax.xaxis.set_major_locator(FixedLocator([0, 2, 4, 6, 8, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000]))
+    ax.xaxis.set_minor_locator(FixedLocator([]))
+    ax.xaxis.set_major_formatter(ScalarFormatter())
     if tol:
         ax.axhline(tol, color="0.5", ls="--", lw=1)
     # plain "1e-06" labels: no mathtext needed to draw the ticks

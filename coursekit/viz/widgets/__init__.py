@@ -6,7 +6,7 @@ with a coalesced redraw, a :class:`~coursekit.viz.widgets.base.Player` for Play,
 natural size).
 """
 
-from . import base, ch01, ch02, ch02b, ch03, ch04, ch05, ch06, ch07, ch08, ch09  # noqa: F401
+from . import base, canvas, ch01, ch02, ch02b, ch03, ch04, ch05, ch06, ch07, ch08, ch09  # noqa: F401
 from .base import App, Player
 
 __all__ = ["App", "Player", "base", "ch01", "ch02", "ch02b", "ch03", "ch04", "ch05", "ch06", "ch07", "ch08", "ch09"]

@@ -13,6 +13,11 @@ Why the pieces are as they are:
   state); it works the same in JupyterLab, under nbval and headless; a test can read the bytes. The
   image's CSS width is its pixel width divided by ``scale`` and at most the output's width, so it is
   shown pixel for pixel (or scaled down on a narrow page), never stretched up and blurred.
+- **In a live JupyterLab, the page draws 2D figures** (:meth:`App.figure_widget`,
+  :meth:`App.show_live`, :mod:`coursekit.viz.widgets.canvas`): a frame goes to a ``<canvas>`` as
+  vector ops, not as a PNG, which is what Play's frame rate needs on a 2-core machine; the view's
+  ``value`` is still the frame's PNG, made once the figure rests. Everywhere else (tests, nbval, the
+  book) it is the ``ipywidgets.Image`` above, unchanged (:func:`page_rendering`).
 - **A coalesced redraw** (:class:`CoalescedRedraw`). Slider events can arrive faster than a figure
   draws. In a live kernel an event handler only updates the state and asks for a redraw; one
   drawer thread draws the *latest* state. Requests that come while a draw is in flight collapse
@@ -37,7 +42,7 @@ import traceback
 
 from ..figure import figure_png, png_size
 
-__all__ = ["App", "Player", "CoalescedRedraw", "live_kernel"]
+__all__ = ["App", "Player", "CoalescedRedraw", "Settle", "live_kernel", "page_rendering"]
 
 
 def live_kernel() -> bool:
@@ -50,6 +55,27 @@ def live_kernel() -> bool:
     except Exception:  # an IPython half imported or shutting down
         return False
     return ip is not None and getattr(ip, "kernel", None) is not None
+
+
+def page_rendering() -> bool:
+    """True when a live app's frames are drawn in the page (a canvas, WebGL) from state the kernel sends.
+
+    A browser draws a frame from a few kilobytes of state (paths, joint matrices) far faster than the
+    kernel can rasterize, encode and ship a PNG of it, which is what Play's frame rate needs on a
+    2-core machine. That needs a frontend: in kernels no browser is attached to (nbclient, nbval,
+    ``make notebooks``, tests, scripts) apps render PNGs, so stored notebooks and the book keep plain
+    images. ``COURSEKIT_WIDGET_RENDERER`` (``page`` or ``png``) overrides the choice.
+    """
+    from ... import config
+    from ...errors import BackendError
+    from ..render import _in_live_jupyterlab
+
+    chosen = (config.get("COURSEKIT_WIDGET_RENDERER") or "").lower()
+    if chosen in ("page", "png"):
+        return chosen == "page"
+    if chosen:
+        raise BackendError(f"COURSEKIT_WIDGET_RENDERER={chosen!r}: use 'page' or 'png' (or unset it for the default)")
+    return _in_live_jupyterlab()
 
 
 class CoalescedRedraw:
@@ -161,6 +187,41 @@ class CoalescedRedraw:
         return True
 
 
+class Settle:
+    """Call ``then()`` once, ``delay`` seconds after the last :meth:`poke` (a thread only while waiting).
+
+    Each poke moves the deadline on, so a slider dragged or a Play running never gets ``then()`` in
+    between its frames; it comes when they stop (a still of the figure, made once the figure rests).
+    """
+
+    def __init__(self, then, delay: float):
+        self._then = then
+        self.delay = float(delay)
+        self._cv = threading.Condition()
+        self._due: float | None = None
+        self._thread: threading.Thread | None = None
+
+    def poke(self) -> None:
+        with self._cv:
+            self._due = time.monotonic() + self.delay
+            if self._thread is None:
+                self._thread = threading.Thread(target=self._wait, name="coursekit-settle", daemon=True)
+                self._thread.start()
+            self._cv.notify_all()
+
+    def _wait(self) -> None:
+        while True:
+            with self._cv:
+                while self._due is not None and (left := self._due - time.monotonic()) > 0:
+                    self._cv.wait(left)
+                self._due = None
+            self._then()
+            with self._cv:
+                if self._due is None:  # no poke while then() ran: done (a later poke starts a new thread)
+                    self._thread = None
+                    return
+
+
 class App:
     """Base of the chapter apps: the widget tree, a coalesced redraw of the current state, display.
 
@@ -184,6 +245,17 @@ class App:
         Exceptions raised by background draws (also shown in the app's ``readout``, if it has one).
     """
 
+    #: Seconds a page-drawn figure (:meth:`show_live`) must rest before its Agg still is made. The still
+    #: takes the drawer thread for as long as a PNG frame would (60-200 ms): a slider stepped every few
+    #: tenths of a second must not get one in between its steps, which would then wait for it.
+    still_delay: float = 1.0
+
+    #: Whether :meth:`figure_widget` gives a page-drawn view where :func:`page_rendering`. An app whose
+    #: frames are mostly text and images turns it off: recording those through matplotlib's renderer
+    #: (text as outlines, images resampled and hashed) costs the kernel more than Agg with cached
+    #: glyphs, and the measured step latency was worse (``benchmarks/widgets.py``).
+    page_figures: bool = True
+
     #: Image pixels per CSS pixel (the device-pixel ratio drawn for): 2 draws at twice the
     #: resolution and shows it at half, crisp on high-DPI screens and no larger on others.
     scale: float = 2.0
@@ -195,6 +267,12 @@ class App:
         self.redraws = CoalescedRedraw(self._locked_draw, live_kernel() if background is None else background,
                                        on_error=self._report_error)
         self.widget = None
+        # page rendering (show_live): the last frame of each view, and whether a still or a new frame is due
+        self._live_views: dict[int, tuple] = {}
+        self._live_flags = threading.Lock()
+        self._live_dirty = False
+        self._live_stills_due = False
+        self._live_settle = Settle(self._ask_live_stills, self.still_delay)
 
     # -- what a subclass provides ------------------------------------------------------------------
 
@@ -210,6 +288,8 @@ class App:
 
     def redraw(self) -> None:
         """Ask for a redraw of the current state (coalesced with others; see :class:`CoalescedRedraw`)."""
+        with self._live_flags:
+            self._live_dirty = True
         self.redraws.request()
 
     def wait(self, timeout: float = 60.0) -> bool:
@@ -217,7 +297,13 @@ class App:
         return self.redraws.wait(timeout)
 
     def _locked_draw(self) -> None:
-        self.draw()
+        with self._live_flags:
+            stills_only = self._live_stills_due and not self._live_dirty
+            self._live_stills_due = self._live_dirty = False
+        if stills_only:
+            self._draw_live_stills()
+        else:
+            self.draw()
 
     def _report_error(self, exc: Exception) -> None:
         self.errors.append(exc)
@@ -281,6 +367,55 @@ class App:
         if image.layout.display == "none":
             image.layout.display = None
         image.value = png
+
+    def figure_widget(self):
+        """The widget a :class:`~coursekit.viz.widgets.live.LiveFigure` is shown in, with :meth:`show_live`.
+
+        A :class:`~coursekit.viz.widgets.canvas.CanvasView` (the page draws the frames) where
+        :func:`page_rendering` and :attr:`page_figures`, else an ``ipywidgets.Image`` for PNGs
+        (:meth:`image_widget`).
+        """
+        if self.page_figures and page_rendering():
+            from .canvas import CanvasView
+
+            return CanvasView(scale=self.scale)
+        return self.image_widget()
+
+    def show_live(self, widget, live, draw) -> None:
+        """Show ``live``'s frame of ``draw`` (which adds the frame's artists) in ``widget`` (from :meth:`figure_widget`).
+
+        An ``ipywidgets.Image`` gets the PNG, ``self.show_png(widget, live.frame(draw))``. A
+        :class:`~coursekit.viz.widgets.canvas.CanvasView` gets the frame's ops (and its background when
+        that changed); its ``value``, an Agg still of the frame, is made with the first frame, then
+        only once nothing has been drawn for :attr:`still_delay` seconds (on the drawer thread), or for
+        every frame when the app draws in the caller (tests, scripts: ``value`` is always the frame).
+        """
+        from .canvas import CanvasView
+
+        if not isinstance(widget, CanvasView):
+            self.show_png(widget, live.frame(draw))
+            return
+        first = id(widget) not in self._live_views
+        self._live_views[id(widget)] = (widget, live, draw)
+        if first:
+            self.show_png(widget, live.frame(draw))  # what the view shows until its first ops frame
+            return
+        widget.show(live, draw)
+        if self.redraws.background:
+            self._live_settle.poke()
+        else:
+            self.show_png(widget, live.frame(draw))
+
+    def _ask_live_stills(self) -> None:
+        with self._live_flags:
+            self._live_stills_due = True
+        self.redraws.request()
+
+    def _draw_live_stills(self) -> None:
+        # the state is the one the last frame showed (no redraw was asked since): each view's still is that frame
+        with self.lock:
+            for widget, live, draw in list(self._live_views.values()):
+                self.show_png(widget, live.frame(draw))
 
     def css_size(self, image) -> tuple[float, float]:
         """``(width, height)`` in CSS pixels that ``image`` is shown at (its natural size), from its PNG."""

@@ -107,7 +107,7 @@ class SpritePlayer(App):
         self.rate = W.FloatSlider(value=1.0, min=-3.0, max=3.0, step=0.25, description="rate")
         self.origin = W.Dropdown(options=["bottom-left", "top-left"], value="bottom-left", description="v origin")
         self.readout = W.HTML()
-        self.image = self.image_widget()
+        self.image = self.figure_widget()
         self.live: LiveFigure | None = None  # made by the first draw, again when the v origin changes
         self._live_origin = ""
         self.on(self.frame, lambda ch: self.controller.seek_keyframe(int(ch["new"])))
@@ -136,8 +136,8 @@ class SpritePlayer(App):
             self.live = LiveFigure(_sprite_player_canvas(self.asset, origin), dpi=self.dpi * self.scale)
             self._live_origin = origin
         axes = self.live.fig.axes
-        self.show_png(self.image, self.live.frame(lambda: _draw_sprite_player(axes, self.asset, self.frames,
-                                                                              c.current, origin)))
+        self.show_live(self.image, self.live, lambda: _draw_sprite_player(axes, self.asset, self.frames,
+                                                                          c.current, origin))
         self.readout.value = (
             f"<code>t = {c.time:.3f} s &nbsp; current = {c.current} &nbsp; param = {c.param:.2f} &nbsp; "
             f"cell = {cell} &nbsp; uvOffset = ({off[0]:.4f}, {off[1]:.4f}) &nbsp; uvScale = "

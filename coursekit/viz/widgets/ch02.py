@@ -116,7 +116,7 @@ class PuppetApp(App):
                                         description="pose to pose", style={"description_width": "initial"})
         self.rate = W.FloatSlider(value=1.0, min=-2.0, max=2.0, step=0.25, description="rate")
         self.readout = W.HTML()
-        self.image = self.image_widget()
+        self.image = self.figure_widget()
         self.channel = ("leg_front", "angle")
         self.live: LiveFigure | None = None  # made by the first draw, again when the interpolation changes
         self._live_interpolation = ""
@@ -144,7 +144,7 @@ class PuppetApp(App):
             self.live = LiveFigure(_puppet_canvas(rig, self.channel), dpi=self.dpi * self.scale)
             self._live_interpolation = rig.interpolation
         axes = self.live.fig.axes
-        self.show_png(self.image, self.live.frame(lambda: _draw_puppet(axes, rig, self.channel, self._cells)))
+        self.show_live(self.image, self.live, lambda: _draw_puppet(axes, rig, self.channel, self._cells))
         sc = rig.skeleton_controller
         frames = rig.part_frames()
         parts = ", ".join(f"{n}: cell {frames[i]}" for i, n in enumerate(p.name for p in rig.parts)
@@ -186,7 +186,7 @@ class GBotApp(App):
         self.time = W.FloatSlider(value=0.0, min=0.0, max=1.0, step=0.02, description="t (s)", readout_format=".2f")
         self.player = Player(self, self._advance, self.interval)
         self.play = self.player.play
-        self.image = self.image_widget()
+        self.image = self.figure_widget()
         self.live: LiveFigure | None = None
         self._bounds: dict = {}  # animation -> (lo, hi) of gBot over it
         self._images: list = []  # gBot's images, drawn again frame after frame (draw_gbot)
@@ -216,7 +216,7 @@ class GBotApp(App):
             draw_gbot(ax, self.scene, self.atlas, posed, K, images=self._images)
             title_text(ax, gbot_title(anim, t), fontsize=9)
 
-        self.show_png(self.image, self.live.frame(frame))
+        self.show_live(self.image, self.live, frame)
 
     def _canvas(self):
         """The figure and its empty axes (the frames draw gBot and its title, and set the animation's limits)."""

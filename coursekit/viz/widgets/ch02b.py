@@ -81,7 +81,7 @@ class GimbalApp(App):
             for (k, label), v in zip(names.items(), degrees)
         }
         self.readout = W.HTML()
-        self.image = self.image_widget()
+        self.image = self.figure_widget()
         self.png = b""
         self.live = LiveFigure(_gimbal_canvas(), dpi=self.dpi * self.scale)
         for s in self.sliders.values():
@@ -97,8 +97,8 @@ class GimbalApp(App):
         with self.lock:
             deg = self.degrees()
         axes, angles = self.live.fig.axes, np.radians(deg)
-        self.png = self.live.frame(lambda: _draw_gimbal_state(axes, angles))
-        self.show_png(self.image, self.png)
+        self.show_live(self.image, self.live, lambda: _draw_gimbal_state(axes, angles))
+        self.png = self.image.value
         same, opposite = lock_probe(deg)
         det = abs(float(np.linalg.det(gimbal_axes(np.radians(deg)))))
         locked = min(same, opposite) < 1e-3  # quat_angle reads about 1e-6 degrees for equal rotations (arccos near 1)

@@ -108,6 +108,11 @@ class CombineApp(App):
     widget : ipywidgets.VBox
     """
 
+    #: PNG frames even in a live lab: joint names and frame axes on every frame; step p95 195 ms drawn in the
+    #: page, 170 ms as PNGs
+    #: (``benchmarks/widgets.py``, both ways in one run on a 2-core machine).
+    page_figures = False
+
     def __init__(self, skeleton=None, dpi: int = 72, background: bool | None = None):
         import ipywidgets as W
 
@@ -133,7 +138,7 @@ class CombineApp(App):
                 style=style, layout=W.Layout(width="360px"), readout_format=".2f")
         self.mode = W.ToggleButtons(options=["concatenate", "add"], value="concatenate", description="combine:")
         self.readout = W.HTML()
-        self.image = self.image_widget()
+        self.image = self.figure_widget()
         self.png = b""
         self.live = LiveFigure(_combine_canvas(self.skeleton), dpi=self.dpi * self.scale)
         for s in (*self.sliders.values(), self.mode):
@@ -155,8 +160,8 @@ class CombineApp(App):
     def draw(self) -> None:
         d = self.delta()
         mode, ax = self.mode.value, self.live.fig.axes[0]
-        self.png = self.live.frame(lambda: _draw_combine(ax, self.skeleton, d, mode, self._extent))
-        self.show_png(self.image, self.png)
+        self.show_live(self.image, self.live, lambda: _draw_combine(ax, self.skeleton, d, mode, self._extent))
+        self.png = self.image.value
         base = self.skeleton.base_pose
         cat, add = combine(base, d, "concatenate"), combine(base, d, "add")
         k = self.skeleton.hierarchy.index(self.move_joint)

@@ -119,7 +119,9 @@ class BindPoseApp(App):
     view : str
         ``"front"`` or ``"side"``.
     dpi : int
-        Dots per inch of the PNG.
+        CSS pixels per inch of the figure (its PNG has ``dpi * scale``). 90 shows the 11 in figure 990 px
+        wide, so that its 7-8 pt tick labels and matrix entries are 9-10 px, and it still fits a notebook
+        in a 1280 px window.
     background : bool, optional
         Draw on a worker thread (default: inside a live kernel); see :class:`~coursekit.viz.widgets.base.App`.
 
@@ -136,7 +138,12 @@ class BindPoseApp(App):
         What the notebook displays.
     """
 
-    def __init__(self, skeleton=None, joints: Sequence[str] | None = None, view: str = "front", dpi: int = 72,
+    #: PNG frames even in a live lab: a 4x4 matrix of numbers, an image and 17 bars per frame; step p95 356 ms
+    #: drawn in the page, 284 ms as PNGs
+    #: (``benchmarks/widgets.py``, both ways in one run on a 2-core machine).
+    page_figures = False
+
+    def __init__(self, skeleton=None, joints: Sequence[str] | None = None, view: str = "front", dpi: int = 90,
                  background: bool | None = None):
         import ipywidgets as W
 
@@ -167,7 +174,7 @@ class BindPoseApp(App):
                                style=style, layout=W.Layout(width="300px"))
         self.reset = W.Button(description="base pose (all 0)", layout=W.Layout(width="160px"))
         self.readout = W.HTML()
-        self.image = self.image_widget()
+        self.image = self.figure_widget()
         self.png = b""
         self._ymax = 4.0
         canvas = _bind_pose_canvas()
@@ -197,8 +204,9 @@ class BindPoseApp(App):
         # cached background, one that changes them redraws the whole figure
         dev = identity_deviation(self.state.skinning_matrices)
         self._ymax = max(self._ymax, float(np.ceil(1.1 * dev.max())))
-        self.png = self.live.frame(lambda: _draw_bind_pose(axes, self.state, show, self.view, self._extent, self._ymax))
-        self.show_png(self.image, self.png)
+        self.show_live(self.image, self.live,
+                       lambda: _draw_bind_pose(axes, self.state, show, self.view, self._extent, self._ymax))
+        self.png = self.image.value
         moved = [n for n, d in zip(self.skeleton.names, dev) if d > 1e-9]
         self.readout.value = (
             f"<code>max ||S - I|| = {dev.max():.3f}</code>; joints whose S is not the identity: "

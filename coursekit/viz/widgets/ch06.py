@@ -9,6 +9,11 @@ the new points into the scene that was built once (:class:`coursekit.viz.Skinned
 screen and shows the frame as a PNG in an ``ipywidgets.Image`` (see :mod:`coursekit.viz.widgets.base`).
 Nothing is rebuilt per frame, and the same code runs in JupyterLab, under nbval and headless. The readout shows how long skinning and
 drawing took, so you can see that the skinning itself is the cheap part.
+
+In a live JupyterLab (:func:`~coursekit.viz.widgets.base.page_rendering`) the browser draws instead, as a
+game engine does: a :class:`~coursekit.viz.widgets.meshview.SkinnedMeshView` holds the mesh on the page's
+GPU and a frame sends only S = K B (or its dual quaternions) and the joints; the vertex shader skins.
+The pyvista still is then made only once nothing has moved for :attr:`SkinningApp.settle` seconds.
 """
 
 from __future__ import annotations
@@ -20,7 +25,7 @@ import numpy as np
 from ...assets import SkinnedAsset
 from ..figure import image_png
 from ..skinning import SkinnedScene
-from .base import App, Player
+from .base import App, Player, Settle, page_rendering
 
 __all__ = ["SkinningApp", "weighted_skinning_app", "default_character", "clip_bounds"]
 
@@ -108,12 +113,20 @@ class SkinningApp(App):
     Attributes
     ----------
     scene : SkinnedScene
+    view : SkinnedMeshView or None
+        The page-drawn view (a live JupyterLab; also :attr:`image` then), None with PNG frames.
     timings : dict
         Milliseconds of the last frame: ``skin`` (pose, FK, S = K B, skinning), ``draw`` (points into
-        the scene and render), ``encode`` (PNG), ``total``.
+        the scene and render), ``encode`` (PNG), ``total``. With the page drawing, what the kernel
+        spends: ``skin`` is the pose, FK and S = K B (the vertices are skinned on the page's GPU),
+        ``draw`` packing and sending the frame, ``encode`` 0; the page's own draw time is
+        ``view.page_ms``.
     player : Player
     widget : ipywidgets.VBox
     """
+
+    #: Seconds without a new frame before the page view's PNG still (``view.value``) is made again.
+    settle = 0.3
 
     def __init__(self, asset: SkinnedAsset | None = None, method: str = "lbs", joint=None,
                  methods=("rigid", "lbs", "dqs"), backend: str = "auto", size=(560, 440), fps: int = 20,
@@ -146,13 +159,16 @@ class SkinningApp(App):
                                       description="skinning", style={"description_width": "80px", "button_width": "150px"})
         self.xray = W.Checkbox(value=False, description="x-ray (see the skeleton)", indent=False)
         self.readout = W.HTML()
-        self.image = self.image_widget()
         credit = self.asset.attribution or "coursekit's own procedural asset"
         self.credit = W.HTML(f"<small>{self.asset.name}: {credit}</small>")
         self.view_scale = float(view_scale)
         pixels = tuple(int(round(n * self.view_scale)) for n in size)
         self.scene = SkinnedScene(self.asset, self._clip(), 0.0, method, joint, backend=backend, window_size=pixels,
                                   title=None, pixel_ratio=self.view_scale)
+        self.view = self._page_view(size) if page_rendering() else None
+        if self.view is not None:
+            W.jslink((self.play, "value"), (self.view, "tick"))  # in the page: Play's ticks reach the view at once
+        self.image = self.image_widget() if self.view is None else self.view
         self.timings: dict = {}
         self.history: list[dict] = []
         self._bounds: dict = {}
@@ -180,8 +196,150 @@ class SkinningApp(App):
             return 0.0
         return float(self.asset.animation(self.animation.value).duration)
 
+    # -- the page view ----------------------------------------------------------------------------------
+
+    def _page_view(self, size):
+        """The page-drawn view of :attr:`asset` (its mesh sent once), falling back to PNG frames where it must."""
+        from . import meshview as mv
+
+        view = mv.SkinnedMeshView(size=size, view_scale=self.view_scale)
+        self._still = True
+        self._settle = Settle(self._ask_still, self.settle)
+        self._sent: dict = {}
+        self._poses: dict = {}
+        why = mv.page_unsupported(self.asset)
+        if why is None and self.scene.backend != "pyvista":
+            why = "no pyvista camera and stills here (VTK cannot render)"
+        if why is not None:
+            view.fall_back(why)  # the first draw (start()) is then a PNG frame
+            return view
+        view.on_fallback(lambda _reason: self.redraw())  # the page has no WebGL2: PNG frames from now on
+        from ..skinning import skeleton_segments
+
+        _, bones = skeleton_segments(self.asset, self.asset.world_transforms(self._clip(), 0.0))
+        joints = sum(len(s.joints) for s in self.asset.skins)
+        view.set_mesh(mv.mesh_buffers(self.asset, self.method.value), joints, bones)
+        self._sent["influences"] = self.method.value == "rigid"
+        renderer = self.scene.plotter.renderer
+        view.background = mv.hex_colors([renderer.GetBackground()])[0]
+        return view
+
+    def _page_colors(self) -> None:
+        """The mesh's colours and key as the still's: the joint's weights (viridis), or the rigid bind's joints."""
+        import matplotlib
+
+        from .. import skinning as V
+        from . import meshview as mv
+
+        method, joint = self.method.value, self.joint.value
+        name = self.asset.hierarchy.names[joint]
+        if method == "rigid":
+            rgba = V.rigid_face_colors(self.asset, self.scene._faces, joint)
+            entries = V._legend_entries(self.asset, joint)[:V._LEGEND_MAX]
+            key = {"kind": "legend", "title": "", "entries": [[n, c] for (n, _), c in
+                                                             zip(entries, mv.hex_colors([c for _, c in entries]))]}
+            self.view.set_colors(rgba, "face", key)
+        else:
+            cmap = matplotlib.colormaps[V._CMAP]
+            key = {"kind": "bar", "title": f"weight of\n{name}", "stops": mv.hex_colors(cmap(np.linspace(0, 1, 9)))}
+            self.view.set_colors(cmap(np.clip(V._colors(self.asset, joint, method), 0, 1)), "vertex", key)
+
+    #: Frames whose S and joint positions :meth:`_pose` keeps (a few kilobytes each).
+    POSES_KEPT = 2048
+
+    def _pose(self, clip, t: float):
+        """S = K B per skin and the joint positions ``(m, 3)`` at time ``t`` of ``clip``, kept per frame.
+
+        The slider's and Play's times repeat (a clip loops on a grid of 1/fps), and sampling the pose
+        and FK cost more than sending the frame, so each frame's result is kept (up to
+        :attr:`POSES_KEPT`); :meth:`_frame_clip` fills the grid of the clip up front.
+        """
+        from ..skinning import skeleton_segments
+
+        key = (clip, round(float(t), 9))
+        hit = self._poses.get(key)
+        if hit is None:
+            K = self.asset.world_transforms(clip, float(t))
+            hit = (self.asset.skinning_matrices_from(K), skeleton_segments(self.asset, K)[0])
+            if len(self._poses) < self.POSES_KEPT:
+                self._poses[key] = hit
+        return hit
+
+    #: Play ticks sent ahead of the frame while playing (the page draws them as the ticks come).
+    AHEAD = 10
+
+    def _ahead(self, clip) -> list:
+        """While playing, the frames of the next :attr:`AHEAD` ticks, as :meth:`_advance` will make them."""
+        d = self._duration()
+        if not self.play.playing or d <= 0:
+            return []
+        t, out = self.time.value, []
+        for _ in range(self.AHEAD):
+            t = (t + self.player.dt) % d
+            out.append(self._pose(clip, t))
+        return out
+
+    def _ask_still(self) -> None:
+        if self.play.playing:
+            self._settle.poke()  # frames slower than `settle` (a busy machine): no still between Play's frames
+            return
+        self._still = True
+        self.redraw()
+
+    def _draw_page(self) -> None:
+        """Send the frame to the page (and, once things settle, the pyvista still); sets :attr:`timings`."""
+        from . import meshview as mv
+
+        t0 = _time.perf_counter()
+        method, clip = self.method.value, self._clip()
+        S, joints = self._pose(clip, self.time.value)
+        t1 = _time.perf_counter()
+        view = self.view
+        with view.hold_sync():
+            if self._sent.get("influences") != (method == "rigid"):  # the rigid bind has its own influences
+                view.set_influences(mv.mesh_buffers(self.asset, method), method)
+                self._sent["influences"] = method == "rigid"
+            if self._sent.get("colors") != (method == "rigid", self.joint.value):
+                self._page_colors()
+                self._sent["colors"] = (method == "rigid", self.joint.value)
+            view.xray = self.xray.value
+            view.set_frame(S, method, joints, tick=self.player._last, ahead=self._ahead(clip))
+        t2 = _time.perf_counter()
+        still, self._still = self._still or not self.redraws.background, False
+        if still:
+            self._draw_png(self.view)
+        else:
+            self._settle.poke()
+        self.timings = {"skin": 1e3 * (t1 - t0), "draw": 1e3 * (t2 - t1), "encode": 0.0, "total": 1e3 * (t2 - t0)}
+        self.history.append(self.timings)
+        # the page times its WebGL calls only: the GPU (or SwiftShader) finishes the frame after them
+        page = "" if view.page_ms is None else f"; the page's WebGL calls {view.page_ms:.1f} ms"
+        if self.play.playing and t2 - self._sent.get("readout", -1.0) < 0.5:
+            return  # while playing, a new readout twice a second: each one is a message and a layout in the page
+        self._sent["readout"] = t2
+        self.readout.value = (
+            f"<code>{self.asset.vertex_count:,} vertices, {_METHOD_LABELS[method]}: S = K B and the joints "
+            f"{self.timings['skin']:.1f} ms (each frame's pose and FK made once, then kept), "
+            f"sent in {self.timings['draw']:.1f} ms; skinned and drawn by the "
+            f"page's GPU (WebGL2){page}</code>"
+        )
+
     def draw(self) -> None:
         """Skin and draw the current frame; sets :attr:`timings` (milliseconds)."""
+        if self.view is not None and not self.view.png_frames:
+            self._draw_page()
+            return
+        self._draw_png(self.image)
+        self.history.append(self.timings)
+        n = self.asset.vertex_count
+        self.readout.value = (
+            f"<code>{n:,} vertices, {_METHOD_LABELS[self.method.value]}: skin {self.timings['skin']:.1f} ms, "
+            f"draw {self.timings['draw']:.1f} ms, image {self.timings['encode']:.1f} ms "
+            f"({self.scene.backend})</code>"
+        )
+
+    def _draw_png(self, image) -> None:
+        """Skin in the kernel, render with the scene's back end and show the PNG in ``image``; sets :attr:`timings`."""
         t0 = _time.perf_counter()
         if self.scene.xray != self.xray.value:
             self.scene.set_xray(self.xray.value)
@@ -190,7 +348,7 @@ class SkinningApp(App):
         t1 = _time.perf_counter()
         rgb = self.scene.screenshot()  # renders once
         t2 = _time.perf_counter()
-        self.show_png(self.image, image_png(rgb), scale=self.view_scale)
+        self.show_png(image, image_png(rgb), scale=self.view_scale)
         t3 = _time.perf_counter()
         self.timings = {
             "skin": 1e3 * tm["skin"],
@@ -198,13 +356,6 @@ class SkinningApp(App):
             "encode": 1e3 * (t3 - t2),
             "total": 1e3 * (t3 - t0),
         }
-        self.history.append(self.timings)
-        n = self.asset.vertex_count
-        self.readout.value = (
-            f"<code>{n:,} vertices, {_METHOD_LABELS[self.method.value]}: skin {self.timings['skin']:.1f} ms, "
-            f"draw {self.timings['draw']:.1f} ms, image {self.timings['encode']:.1f} ms "
-            f"({self.scene.backend})</code>"
-        )
 
     def frame_times(self) -> dict:
         """Median milliseconds per frame over the frames drawn so far (``skin``, ``draw``, ``encode``, ``total``)."""
@@ -248,6 +399,11 @@ class SkinningApp(App):
         if self.scene.backend == "pyvista":
             with render.RENDER_LOCK:
                 render.gl_call(self.scene.plotter.reset_camera, bounds=box.T.ravel().tolist())
+            if self.view is not None and not self.view.png_frames:
+                self.view.set_camera(self.scene.plotter.camera, box)  # the page frames the clip as the still does
+                clip, step = self._clip(), self.time.step
+                for k in range(int(self.time.max / step) + 1):  # the slider's grid, as the widget rounds it
+                    self._pose(clip, round(k * step, 9) if k * step <= self.time.max else self.time.max)
             return
         corners = np.array(list(product(*box.T)))
         ax = self.scene.ax

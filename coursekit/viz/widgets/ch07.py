@@ -88,10 +88,15 @@ IK_ITERATION_AXES = tuple(int(m * 10**e) for e in range(1, 5) for m in (1, 1.5, 
 
 
 def _iteration_axis(n: int) -> tuple[float, float]:
-    """x limits for runs of up to ``n`` iterations: the next of :data:`IK_ITERATION_AXES`, with a 5 % margin."""
+    """x limits for runs of up to ``n`` iterations: the next of :data:`IK_ITERATION_AXES`, with a margin.
+
+    The axis is linear to 10 and logarithmic after (:func:`coursekit.viz.ik._error_axes`): the margins are
+    half an iteration on the left and a quarter of the top on the right, so that the last tick's label
+    never hangs over the axes' edge (the frozen layout would not make room for it).
+    """
     k = int(np.searchsorted(IK_ITERATION_AXES, n))
     top = IK_ITERATION_AXES[k] if k < len(IK_ITERATION_AXES) else n
-    return -0.05 * top, 1.05 * top
+    return -0.5, 1.25 * top
 
 
 def _ik_canvas(chain) -> Figure:
@@ -160,7 +165,7 @@ class IKApp(App):
         self.use_limits = W.Checkbox(value=True, description="joint limits")
         self.status = W.HTML()
         self.readout = self.status  # where a failed background draw is reported
-        self.image = self.image_widget()
+        self.image = self.figure_widget()
         self.results: dict = {}
         self._lives: dict = {}
         self.live = self._live(self.chain)
@@ -183,7 +188,7 @@ class IKApp(App):
         self.status.value = (f"<b>{method}</b>: converged={r.converged}, {r.iterations} iterations, "
                              f"error {r.error:.2e}<br>{r.reason}<br>iterations: {runs}")
         live = self.live = self._live(chain)
-        self.show_png(self.image, live.frame(lambda: _draw_ik(live.fig.axes, chain, target, results, method)))
+        self.show_live(self.image, live, lambda: _draw_ik(live.fig.axes, chain, target, results, method))
 
     def _live(self, chain) -> BackgroundCache:
         # one figure per arm: the arm with limits has the "joint limits" legend entry, the free one not
@@ -275,7 +280,7 @@ class PathApp(App):
         self.solver = W.Dropdown(options=list(METHODS), value=method, description="solver")
         self.info = W.HTML()
         self.readout = self.info
-        self.image = self.image_widget()
+        self.image = self.figure_widget()
         self.trace = None
         self.live = BackgroundCache(_path_canvas(self.path, self.pen_down), dpi=self.dpi * self.scale)
         self._retrace(None)
@@ -300,8 +305,8 @@ class PathApp(App):
         with self.lock:
             trace, k, limits = self.trace, self.frame.value - 1, self._limits
         ax = self.live.fig.axes[0]
-        self.show_png(self.image, self.live.frame(lambda: _draw_path(ax, self.chain, self.path, trace, k, self.pen_down,
-                                                                     limits)))
+        self.show_live(self.image, self.live, lambda: _draw_path(ax, self.chain, self.path, trace, k, self.pen_down,
+                                                                 limits))
 
 
 def path_app(word: str = "hello", lengths=(1.0, 0.8, 0.6), points: int = 1210, method: str = "dls",
@@ -407,7 +412,8 @@ class TubeApp(App):
         pl.add_mesh(self._bones, color="black", line_width=5)
         pl.add_mesh(self._ball, color="crimson")
         pl.add_axes()
-        pl.camera_position = [(0.5, 0.5, 16.0), (0.5, 0.5, 0.0), (0.0, 1.0, 0.0)]
+        # far enough that a target anywhere in the sliders' box (up to 4.5 toward the camera) stays in view
+        pl.camera_position = [(0.5, 0.5, 24.0), (0.5, 0.5, 0.0), (0.0, 1.0, 0.0)]
         return pl
 
     def draw(self) -> None:
@@ -417,8 +423,15 @@ class TubeApp(App):
         limb = self._solve(target, pole)
         self.limb = limb
         r = limb.result
-        self.info.value = (f"{'reached' if r.converged else 'out of reach'}: error {r.error:.1e}; "
-                           f"shoulder {r.angles[0]:.3f} rad, elbow {r.angles[1]:.3f} rad")
+        P = np.asarray(r.positions)
+        reach = float(np.linalg.norm(P[1] - P[0]) + np.linalg.norm(P[2] - P[1]))
+        far = float(np.linalg.norm(np.asarray(target, dtype=float) - P[0]))
+        if r.converged:
+            self.info.value = (f"reached (error {r.error:.1e}): the hip turns {r.angles[0]:.3f} rad off the line to the "
+                               f"target, toward the pole, and the knee bends {r.angles[1]:.3f} rad")
+        else:
+            self.info.value = (f"out of reach: the target is {far:.2f} from the hip and the leg reaches {reach:.2f}, "
+                               f"so it points straight at it (knee bend {r.angles[1]:.3f} rad), {r.error:.2f} short")
         if self._pv is None:
             self.show_figure(self.image, tube_figure(limb.vertices, self.faces, r, target), dpi=80)
             return

@@ -6,7 +6,10 @@ keeps the tube round. Below, the middle ring's radius and the mesh's volume agai
 the slider's angle marked. Past 180 degrees of twist, see DQS flip the short way round.
 
 The 3D views are one pyvista scene built once (points updated in place, rendered off screen into an
-``ipywidgets.Image``); where VTK cannot render here they are drawn with matplotlib. The plot is one
+``ipywidgets.Image``); where VTK cannot render here they are drawn with matplotlib. In a live JupyterLab
+(:func:`~coursekit.viz.widgets.base.page_rendering`) the browser draws them instead: two
+:class:`~coursekit.viz.widgets.meshview.SkinnedMeshView` panels hold the tube on the page's GPU and a
+frame sends the two skinning matrices; each panel skins with chapter 10's shader (LBS, DQS). The plot is one
 :class:`~coursekit.viz.widgets.live.LiveFigure` per motion: its curves are drawn once, a frame adds
 the angle's line.
 
@@ -19,14 +22,11 @@ Without a kernel (tests, scripts, nbval) every frame is the antialiased still.
 
 from __future__ import annotations
 
-import threading
-import time
-
 import numpy as np
 
 from .. import dq as D
 from ..figure import Figure, image_png
-from .base import App, Player
+from .base import App, Player, Settle, page_rendering
 from .live import LiveFigure
 
 __all__ = ["CandyApp", "candy_wrapper_app"]
@@ -44,41 +44,6 @@ def _render(plotter, samples: int):
         window.SetMultiSamples(samples)  # VTK makes the framebuffer anew on the next render
     plotter.render()
     return plotter.screenshot(return_img=True)
-
-
-class _Settle:
-    """Call ``still()`` once, ``delay`` seconds after the last :meth:`poke` (a thread only while waiting).
-
-    Each poke moves the deadline on, so a slider dragged or a Play running never gets a still in
-    between its frames; the still comes when they stop.
-    """
-
-    def __init__(self, still, delay: float):
-        self._still = still
-        self.delay = float(delay)
-        self._cv = threading.Condition()
-        self._due: float | None = None
-        self._thread: threading.Thread | None = None
-
-    def poke(self) -> None:
-        with self._cv:
-            self._due = time.monotonic() + self.delay
-            if self._thread is None:
-                self._thread = threading.Thread(target=self._wait, name="coursekit-still", daemon=True)
-                self._thread.start()
-            self._cv.notify_all()
-
-    def _wait(self) -> None:
-        while True:
-            with self._cv:
-                while (left := self._due - time.monotonic()) > 0:
-                    self._cv.wait(left)
-                self._due = None
-            self._still()
-            with self._cv:
-                if self._due is None:  # no poke while still() ran: done (a later poke starts a new thread)
-                    self._thread = None
-                    return
 
 
 class CandyApp(App):
@@ -134,9 +99,10 @@ class CandyApp(App):
         self._meshes_live: LiveFigure | None = None  # the matplotlib 3D view, where VTK cannot render
         self._gaps: dict[str, list] = {}
         self._shown: dict[str, tuple] = {}  # what each image shows now: redrawing the same is skipped
+        self._readouts: dict[tuple, object] = {}
         self.antialiased = True
         self._still = True  # the first frame is the cell's output: the still
-        self._settle = _Settle(self._ask_still, self.settle)
+        self._settle = Settle(self._ask_still, self.settle)
         lo, hi, step = self.RANGES[motion]
         self.motion = W.ToggleButtons(options=["twist", "bend"], value=motion, description="motion")
         self.angle = W.FloatSlider(value=float(np.clip(degrees, lo, hi)), min=lo, max=hi, step=step, description="degrees",
@@ -145,7 +111,7 @@ class CandyApp(App):
         self.play = self.player.play
         self.readout = W.HTML()
         self.view = self.image_widget()
-        self.plot = self.image_widget()
+        self.plot = self.figure_widget()
         pv = None if backend == "matplotlib" else render.pyvista()
         if pv is None and backend == "pyvista":
             raise RuntimeError("CandyApp: pyvista cannot render here; use backend='matplotlib'")
@@ -155,6 +121,10 @@ class CandyApp(App):
                 render.notice()
         else:
             self._build_pyvista(pv)
+        self.views: tuple = ()
+        if self.backend == "pyvista" and page_rendering():
+            self.views = self._page_views()
+            self.view = W.HBox(list(self.views))
         self.on(self.motion, self._on_motion)
         self.on(self.angle, self._on_angle)
         self.widget = W.VBox([W.HBox([self.motion, self.play]), self.angle, self.readout, self.view, self.plot])
@@ -164,7 +134,6 @@ class CandyApp(App):
     def _build_pyvista(self, pv):
         F = np.asarray(self._prim.faces)
         faces = np.hstack([np.full((len(F), 1), 3), F]).ravel()
-        child = np.where(np.asarray(self._prim.joints) == 1, np.asarray(self._prim.weights), 0.0).sum(axis=1)
         self._pl = pv.Plotter(shape=(1, 2), window_size=list(self.size), off_screen=True)
         self._samples = self._pl.render_window.GetMultiSamples()  # the still's antialiasing
         self._meshes = []
@@ -172,15 +141,98 @@ class CandyApp(App):
         for k, name in enumerate(("LBS", "DQS")):
             self._pl.subplot(0, k)
             mesh = pv.PolyData(np.asarray(self._prim.positions, dtype=float).copy(), faces)
-            mesh["child weight"] = child
-            self._pl.add_mesh(mesh, scalars="child weight", cmap="coolwarm", clim=(0, 1), show_edges=True,
-                              edge_color="gray", show_scalar_bar=False)
+            # the lesson's stripes: straight along the tube at rest, so a twist winds them into a spiral
+            # (a colour by weight runs along the tube and shows no twist at all)
+            mesh.cell_data["colour"] = (255 * self._stripe_colours()).round().astype(np.uint8)
+            self._pl.add_mesh(mesh, scalars="colour", rgb=True, preference="cell", show_edges=True,
+                              edge_color="gray", line_width=0.5)
             self._labels.append(self._pl.add_text(name, font_size=10))
             self._pl.camera_position = [(2.0, 3.0, 7.0), (2.0, 0.6, 0.0), (0, 1, 0)]
             self._meshes.append(mesh)
         self._pl.link_views()
 
+    def _stripe_colours(self) -> np.ndarray:
+        """``(f, 3)`` RGB in [0, 1]: each face's stripe (:func:`coursekit.viz.dq.candy_stripes`), as in the lesson's views."""
+        F = np.asarray(self._prim.faces)
+        return D.STRIPE_COLOURS[D.candy_stripes(np.asarray(self._prim.positions), F)]
+
+    def _page_views(self) -> tuple:
+        """The LBS and DQS panels drawn in the page: the tube sent once, coloured and framed as the still."""
+        from . import meshview as mv
+
+        buffers = mv.mesh_buffers(self.asset, "lbs")
+        half = (self.size[0] // 2, self.size[1])  # pyvista's shape=(1, 2) splits the window in two
+        bounds = np.array([[-0.5, -2.5, -2.5], [4.5, 2.5, 2.5]])  # the tube (length 4, radius 0.5) in any pose
+        views = []
+        for k, name in enumerate(("LBS", "DQS")):
+            view = mv.SkinnedMeshView(size=half, view_scale=2.0, label=name, edges=True, show_skeleton=False,
+                                      method=name.lower())
+            view.set_mesh(buffers, len(self.asset.skins[0].joints))
+            view.set_colors(self._stripe_colours(), per="face")
+            self._pl.subplot(0, k)
+            view.set_camera(self._pl.camera, bounds)
+            view.background = mv.hex_colors([self._pl.renderer.GetBackground()])[0]
+            view.on_fallback(lambda _reason: self._page_failed())
+            views.append(view)
+        return tuple(views)
+
+    def _page_failed(self) -> None:
+        # a page without WebGL2: both panels show PNG frames (halves of the pyvista view) from now on
+        for view in self.views:
+            if not view.png_frames:
+                view.png_frames = True
+        self._shown.pop("view", None)
+        self.redraw()
+
+    def _send_page(self, motion: str, degrees: float) -> None:
+        """Both panels' frame: the tube's two skinning matrices at ``degrees`` (each panel converts for its method)."""
+        import math
+
+        from ...skinning.measure import joint_skin
+
+        with self.lock:
+            if self._shown.get("page") == (motion, degrees):
+                return
+            S = joint_skin(self.asset, math.radians(degrees), motion)
+            for view, method in zip(self.views, ("lbs", "dqs")):
+                view.set_frame([S], method)
+            self._shown["page"] = (motion, degrees)
+
+    def _draw_page(self, motion: str, degrees: float, still: bool) -> None:
+        """Send the frame's two skinning matrices to both panels; the pyvista still once nothing moves."""
+        self._send_page(motion, degrees)
+        if still:
+            self._draw_panels(motion, degrees)
+        else:
+            self._settle.poke()
+
+    def _draw_panels(self, motion: str, degrees: float, still: bool = True) -> None:
+        """The pyvista view, cut in its two panels, as each page view's PNG (its still, or its frames)."""
+        from .. import render
+
+        if self._shown.get("panels") in ((motion, degrees, True), (motion, degrees, still)):
+            return
+        L, Dq, _ = D.candy_skinned(self.asset, degrees, motion)
+        with render.RENDER_LOCK:
+            for mesh, X in zip(self._meshes, (L, Dq)):
+                mesh.points[:] = X
+                mesh.Modified()
+            img = render.gl_call(_render, self._pl, self._samples if still else 0)
+        half = img.shape[1] // 2
+        for view, part in zip(self.views, (img[:, :half], img[:, half:])):
+            self.show_png(view, image_png(np.ascontiguousarray(part)), scale=1.0)
+        self._shown["panels"] = (motion, degrees, still)
+        self.antialiased = still or self._samples == 0
+
     def _draw(self, motion: str, degrees: float, still: bool) -> None:
+        if self.views and not any(v.png_frames for v in self.views):
+            self._draw_page(motion, degrees, still)
+            return
+        if self.views:  # the page could not draw: its panels show the kernel's frames
+            self._draw_panels(motion, degrees, still)
+            if not still:
+                self._settle.poke()
+            return
         if self.backend == "pyvista":
             from .. import render
 
@@ -252,23 +304,39 @@ class CandyApp(App):
         with self.quiet(self.angle):
             self.angle.max, self.angle.min, self.angle.step = hi, lo, step
             self.angle.value = value
+        self._page_frame()
 
-    @staticmethod
-    def _on_angle(change):
+    def _on_angle(self, change):
         # the browser's slider sends back a value it has snapped to its step, e.g. 182.00000000000003
         # for 182: the same angle, no frame
         if _degrees(change["new"]) == _degrees(change["old"]):
             return False
+        self._page_frame()
         return None
 
     def _advance(self, _seconds: float, ticks: int):
         # one step of the motion's range per tick (the slider's min and max are that range)
         self.player.sweep(self.angle, ticks, self.RANGES[self.motion.value][2])
+        self._page_frame()
+
+    def _page_frame(self) -> None:
+        """With the page drawing, send the 3D frame from the event's handler at once: its few hundred bytes
+        need not wait for the readout and the plot, which the draw makes in the kernel."""
+        if self.views and not any(v.png_frames for v in self.views):
+            self._send_page(self.motion.value, _degrees(self.angle.value))
+
+    def _measure(self, motion: str, degrees: float):
+        """The readout's measures at one angle (cached: the slider has a few hundred angles, a measure takes ~50 ms)."""
+        key = (motion, degrees)
+        if key not in self._readouts:
+            self._readouts[key] = D.candy_measure(self.asset, [degrees], motion)
+        return self._readouts[key]
 
     def draw(self) -> None:
         motion, deg = self.motion.value, _degrees(self.angle.value)
         still, self._still = self._still or not self.redraws.background, False
-        m = D.candy_measure(self.asset, [deg], motion)
+        self._draw(motion, deg, still)  # first: the 3D view is what follows the hand
+        m = self._measure(motion, deg)
         word = "middle ring radius" if motion == "twist" else "joint ring, least distance to the joint"
         flip = ""
         if motion == "twist" and deg > 180:
@@ -278,11 +346,10 @@ class CandyApp(App):
             f"<b>{motion} {deg:.0f}°</b>: {word} / r: LBS <b>{m.lbs_radius[0]:.3f}</b>, DQS <b>{m.dqs_radius[0]:.3f}</b>; "
             f"volume / rest: LBS <b>{m.lbs_volume[0]:.3f}</b>, DQS <b>{m.dqs_volume[0]:.3f}</b>{flip}"
         )
-        self._draw(motion, deg, still)
         if self._shown.get("plot") != (motion, deg):
             live = self._sweep(motion)
             axes, gaps = live.fig.axes, self._gaps[motion]
-            self.show_png(self.plot, live.frame(lambda: D.draw_candy_mark(axes, deg, gaps=gaps)))
+            self.show_live(self.plot, live, lambda: D.draw_candy_mark(axes, deg, gaps=gaps))
             self._shown["plot"] = (motion, deg)
 
 

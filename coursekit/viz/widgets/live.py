@@ -24,6 +24,7 @@ changing one (a legend over a moving curve) should be drawn in the frame too.
 
 from __future__ import annotations
 
+import itertools
 import threading
 from collections.abc import Callable
 from typing import Any
@@ -33,7 +34,17 @@ import numpy as np
 from ..figure import image_png
 from .glyphs import cache_glyphs
 
-__all__ = ["LiveFigure"]
+__all__ = ["LiveFigure", "RecordingError"]
+
+_serial = itertools.count()
+
+
+class RecordingError(RuntimeError):
+    """A renderer given to :meth:`LiveFigure.record` could not draw one of the frame's artists.
+
+    Raised from the renderer's own error (its ``__cause__``); the frame's ``draw`` ran, so the figure
+    holds the frame's artists and :meth:`LiveFigure.frame` can draw them with Agg instead.
+    """
 
 
 def _signature(ax) -> tuple:
@@ -103,6 +114,9 @@ class LiveFigure:
         self._background = None
         self._signature: tuple | None = None
         self._backgrounds: dict[tuple, Any] = {}
+        self._keys: dict[tuple, str] = {}  # a name for each kept background, unique in the process
+        #: The name of the background the last frame was drawn over (see :meth:`record`).
+        self.background_key = ""
         self.full_draws = 0
         self.restored = 0
         self.frames = 0
@@ -118,6 +132,7 @@ class LiveFigure:
         if kept is not None:
             self._backgrounds[signature] = kept  # the most recently used last
             self._background, self._signature = kept, signature
+            self.background_key = self._keys[signature]
             self.canvas.restore_region(kept)
             self.restored += 1
             return
@@ -131,8 +146,39 @@ class LiveFigure:
         self._signature = self._signatures()
         self.full_draws += 1
         if len(self._backgrounds) >= max(1, self.capacity):
-            self._backgrounds.pop(next(iter(self._backgrounds)))  # the least recently used
+            oldest = next(iter(self._backgrounds))  # the least recently used
+            del self._backgrounds[oldest]
+            self._keys.pop(oldest, None)
         self._backgrounds[self._signature] = self._background
+        # a process-wide serial: no other background, of this figure or another, ever has this name
+        self.background_key = self._keys[self._signature] = f"bg{next(_serial)}"
+
+    def _prepare(self, draw: Callable[[], Any] | None) -> None:
+        """Swap the last frame's artists for ``draw``'s, and put the right background into the canvas."""
+        for a in self._artists:
+            a.remove()
+        self._artists = []
+        before = {id(ax): set(map(id, ax.get_children())) for ax in self.fig.axes}
+        if draw is not None:
+            draw()
+        new = []
+        for ax in self.fig.axes:
+            old = before.get(id(ax), set())
+            new += [c for c in ax.get_children() if id(c) not in old]
+        self._artists = sorted(new, key=lambda a: a.get_zorder())  # stable: equal z-orders keep drawing order
+        for a in self._artists:
+            a.set_animated(True)
+        if self._background is None or self._signatures() != self._signature:
+            self._draw_background()
+        else:
+            self.canvas.restore_region(self._background)
+
+    def _draw_artists(self, renderer) -> None:
+        for a in self._artists:
+            if hasattr(a, "do_3d_projection"):  # mplot3d's collections and patches project when drawn by their axes
+                a.do_3d_projection()
+            a.draw(renderer)
+        self.frames += 1
 
     def frame(self, draw: Callable[[], Any] | None = None) -> bytes:
         """Remove the last frame's artists, run ``draw`` (which adds this frame's), and return the PNG.
@@ -149,30 +195,33 @@ class LiveFigure:
             A PNG of the whole figure.
         """
         with self._lock:
-            for a in self._artists:
-                a.remove()
-            self._artists = []
-            before = {id(ax): set(map(id, ax.get_children())) for ax in self.fig.axes}
-            if draw is not None:
-                draw()
-            new = []
-            for ax in self.fig.axes:
-                old = before.get(id(ax), set())
-                new += [c for c in ax.get_children() if id(c) not in old]
-            self._artists = sorted(new, key=lambda a: a.get_zorder())  # stable: equal z-orders keep drawing order
-            for a in self._artists:
-                a.set_animated(True)
-            if self._background is None or self._signatures() != self._signature:
-                self._draw_background()
-            else:
-                self.canvas.restore_region(self._background)
-            renderer = self.canvas.get_renderer()
-            for a in self._artists:
-                if hasattr(a, "do_3d_projection"):  # mplot3d's collections and patches project when drawn by their axes
-                    a.do_3d_projection()
-                a.draw(renderer)
-            self.frames += 1
+            self._prepare(draw)
+            self._draw_artists(self.canvas.get_renderer())
             return self._png()
+
+    def record(self, draw: Callable[[], Any] | None, renderer) -> None:
+        """Make the frame as :meth:`frame` does, but draw its artists into ``renderer`` instead of Agg's.
+
+        The background is still made by Agg: after this call :attr:`background_key` names it and
+        :meth:`background_rgba` holds its pixels. The same artists, background and z-order as
+        :meth:`frame`, for a renderer that records what is drawn
+        (:class:`coursekit.viz.widgets.canvas.Recorder`).
+
+        Raises
+        ------
+        RecordingError
+            If ``renderer`` fails on one of the frame's artists (errors of ``draw`` itself propagate as they are).
+        """
+        with self._lock:
+            self._prepare(draw)
+            try:
+                self._draw_artists(renderer)
+            except Exception as exc:
+                raise RecordingError(f"{type(renderer).__name__} could not draw this frame: {exc}") from exc
+
+    def background_rgba(self) -> np.ndarray:
+        """The pixels of the background named :attr:`background_key`: ``(h, w, 4)`` uint8, row 0 at the top."""
+        return np.asarray(self._background)
 
     def _png(self) -> bytes:
         return image_png(np.asarray(self.canvas.buffer_rgba()))
