@@ -450,7 +450,8 @@ def test_solution_notebook_layout(nb):
         assert cells[k - 2]["cell_type"] == "markdown"
         checked.append(task.id)
         # stored executed: the check cell reports a pass
-        text = "".join("".join(o.get("text", "")) for o in cell.get("outputs", []))
+        # printed (stream) or, in a kernel, displayed (its text/plain is the printed report)
+        text = "".join("".join(o.get("text", "") or o.get("data", {}).get("text/plain", "")) for o in cell.get("outputs", []))
         assert "visible cases passed" in text and "FAIL" not in text
     assert sorted(checked) == sorted(tasks)
 
