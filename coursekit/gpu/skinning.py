@@ -33,7 +33,7 @@ from ..skinning.weights import WEIGHT_SUM_ATOL
 from .context import context, use_placeholder_framebuffer
 from .shaders import compile_shader, shader_source
 
-__all__ = ["GPUSkinner", "skin_on_gpu", "GPU_METHODS", "GPU_RTOL", "MAX_INFLUENCES"]
+__all__ = ["GPUSkinner", "skin_on_gpu", "bone_texels", "GPU_METHODS", "GPU_RTOL", "MAX_INFLUENCES"]
 
 #: The skinning methods with a shader.
 GPU_METHODS = ("lbs", "dqs")
@@ -117,18 +117,12 @@ class GPUSkinner:
             self.program["bones"] = 0
 
     def _bones(self, skin: ArrayLike) -> np.ndarray:
-        """The texture's texels for one frame: (j, 3, 4) rows for LBS, (j, 2, 4) real and dual parts for DQS."""
-        if self.method == "lbs":
-            S = check_skin(skin)
-            texels = S[:, :3, :]
-            j = len(S)
-        else:
-            dq, _ = skin_dual_quaternions(skin)
-            texels = np.stack([dq[:, [1, 2, 3, 0]], dq[:, [5, 6, 7, 4]]], axis=1)
-            j = len(dq)
-        if j != self.joint_count:
-            raise SkinError(f"skin: {j} skin matrices for a mesh skinned to {self.joint_count} joints; give one per joint")
-        return np.ascontiguousarray(texels, dtype=np.float32)
+        """The texture's texels for one frame (:func:`bone_texels`), one row a joint of the mesh."""
+        texels = bone_texels(skin, self.method)
+        if len(texels) != self.joint_count:
+            raise SkinError(f"skin: {len(texels)} skin matrices for a mesh skinned to {self.joint_count} joints; "
+                            "give one per joint")
+        return texels
 
     def skin(self, skin: ArrayLike) -> np.ndarray:
         """Skinned positions of one frame.
@@ -192,6 +186,28 @@ class GPUSkinner:
 
     def __exit__(self, *exc: object) -> None:
         self.release()
+
+
+def bone_texels(skin: ArrayLike, method: str) -> np.ndarray:
+    r"""One frame's bone data as the shaders read it: ``(j, 3, 4)`` for LBS, ``(j, 2, 4)`` for DQS, float32.
+
+    LBS: rows 0..2 of each :math:`S_n = K_n B_n` (the last row is always ``0 0 0 1``). DQS: each
+    :math:`\hat Q_n`'s real part, then its dual part, as ``(x, y, z, w)`` (GLSL's ``vec4`` order; the
+    sign as :func:`coursekit.skinning.dqs.skin_dual_quaternions` gives it, the shader's sign check does
+    the rest). The same layout feeds chapter 10's texture and the page's WebGL view.
+
+    Parameters
+    ----------
+    skin : (j, 4, 4) float
+        Skinning matrices, rigid for DQS (or ``(j, 8)`` unit dual quaternions).
+    method : {"lbs", "dqs"}
+    """
+    if method == "lbs":
+        texels = check_skin(skin)[:, :3, :]
+    else:
+        dq, _ = skin_dual_quaternions(skin)
+        texels = np.stack([dq[:, [1, 2, 3, 0]], dq[:, [5, 6, 7, 4]]], axis=1)
+    return np.ascontiguousarray(texels, dtype=np.float32)
 
 
 def skin_on_gpu(

@@ -281,13 +281,12 @@ def palette(skins, method: str = "lbs") -> np.ndarray:
     MatrixError
         DQS of a matrix with scale or shear (as :func:`coursekit.skinning.dqs` raises).
     """
-    S = np.concatenate([np.asarray(s, dtype=np.float64).reshape(-1, 4, 4) for s in skins]) if skins else np.zeros((0, 4, 4))
-    if SHADER_OF[method] == "lbs":
-        return np.ascontiguousarray(S[:, :3, :], dtype=np.float32)
-    from ...skinning.dqs import skin_dual_quaternions
+    from ...gpu.skinning import bone_texels
 
-    dq, _ = skin_dual_quaternions(S) if len(S) else (np.zeros((0, 8)), None)
-    return np.ascontiguousarray(np.stack([dq[:, [1, 2, 3, 0]], dq[:, [5, 6, 7, 4]]], axis=1), dtype=np.float32)
+    S = np.concatenate([np.asarray(s, dtype=np.float64).reshape(-1, 4, 4) for s in skins]) if skins else np.zeros((0, 4, 4))
+    if not len(S):
+        return np.zeros((0, 3 if SHADER_OF[method] == "lbs" else 2, 4), np.float32)
+    return bone_texels(S, SHADER_OF[method])
 
 
 def clipping_range(position, focal_point, bounds) -> tuple[float, float]:
