@@ -100,14 +100,55 @@ def _measure(page, steps: int, play_seconds: float) -> dict:
             row["steps"].append(swap - key)
     play = page.locator(".widget-play button").first
     if play.count():
+        cdp = page.context.new_cdp_session(page) if diagnose else None
+        if cdp is not None:
+            cdp.send("Performance.enable")
+            metrics0 = _metrics(cdp)
+            traffic.update(sent=0, received=0, received_bytes=0)
         before = page.evaluate("window.__ck.swaps.length")
         t0 = page.evaluate("performance.now()")
         play.click()
         page.wait_for_timeout(int(1000 * play_seconds))
         n, t1 = page.evaluate("[window.__ck.swaps.length, performance.now()]")
         page.locator(".widget-play button").nth(1).click()  # pause
-        row["fps"] = (n - before) / ((t1 - t0) / 1000)
+        seconds = (t1 - t0) / 1000
+        row["fps"] = (n - before) / seconds
+        if cdp is not None:
+            metrics1 = _metrics(cdp)
+            busy = {k: (metrics1[k] - metrics0[k]) / seconds for k in _BUSY}
+            row["diagnosis"] = {"messages sent/s": traffic["sent"] / seconds,
+                                "messages received/s": traffic["received"] / seconds,
+                                "KB received/s": traffic["received_bytes"] / 1024 / seconds,
+                                **{f"{k} s/s": v for k, v in busy.items()}}
     return row
+
+
+# The page's main thread, in seconds of each per second of Play (Chrome DevTools Performance.getMetrics)
+_BUSY = ("TaskDuration", "ScriptDuration", "LayoutDuration", "RecalcStyleDuration")
+
+
+def _metrics(cdp) -> dict:
+    return {m["name"]: m["value"] for m in cdp.send("Performance.getMetrics")["metrics"]}
+
+
+#: Websocket frames of the page being measured (``--diagnose``): counts since the last reset.
+traffic = {"sent": 0, "received": 0, "received_bytes": 0}
+diagnose = False
+
+
+def _watch_traffic(page) -> None:
+    def on_socket(ws):
+        def sent(_payload):
+            traffic["sent"] += 1
+
+        def received(payload):
+            traffic["received"] += 1
+            traffic["received_bytes"] += len(payload)
+
+        ws.on("framesent", sent)
+        ws.on("framereceived", received)
+
+    page.on("websocket", on_socket)
 
 
 def main(argv=None) -> int:
@@ -117,7 +158,11 @@ def main(argv=None) -> int:
     parser.add_argument("--only", default="", help="comma-separated name prefixes, e.g. ch04,ch06")
     parser.add_argument("--renderers", default="page,png",
                         help="COURSEKIT_WIDGET_RENDERER values to measure, in one run each (ratios against the first)")
+    parser.add_argument("--diagnose", action="store_true",
+                        help="also print, for Play, the websocket messages and the page's busy time per second")
     args = parser.parse_args(argv)
+    global diagnose
+    diagnose = args.diagnose
     sys.path.insert(0, str(REPO / "tests"))
     try:
         import test_browser as tb  # the browser test's JupyterLab and chromium settings
@@ -156,6 +201,8 @@ def _run_app(tb, browser, lab, path: str, args) -> dict:
     context = browser.new_context(viewport={"width": 1280, "height": 800})
     page = context.new_page()
     page.set_default_timeout(120_000)
+    if diagnose:
+        _watch_traffic(page)
     try:
         tb._open(page, lab, path)
         tb._run_all(page)
@@ -192,6 +239,8 @@ def _print_row(name: str, row: dict) -> None:
     p50, p95 = (f"{np.percentile(s, q):8.0f}" for q in (50, 95)) if len(s) else ("     n/a",) * 2
     fps = f"{row['fps']:9.1f}" if row["fps"] is not None else "      n/a"
     print(f"{name:<16} {len(s):>5} {p50} {p95} {fps}  {row['mode']}", flush=True)
+    if row.get("diagnosis"):
+        print(" " * 17 + ", ".join(f"{k} {v:.2f}" for k, v in row["diagnosis"].items()), flush=True)
 
 
 if __name__ == "__main__":

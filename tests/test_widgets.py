@@ -47,7 +47,7 @@ def _sprite():
 
 def _puppet():
     app = ck.viz.widgets.ch02.puppet_app()
-    return app, app.image, (_px(8.6, 66), _px(4.2, 66)), lambda: setattr(app.time, "value", 0.5)
+    return app, app.image, (_px(8.6, 66), _px(4.5, 66)), lambda: setattr(app.time, "value", 0.5)
 
 
 def _gimbal():
@@ -482,6 +482,22 @@ def test_player_advances_by_ticks_and_redraws_once_per_batch():
     assert app.controller.current == 2 and app.redraws.count == n + 2
     app.player.tick(1)  # counting starts again from 0
     assert app.controller.current == 1 and app.player.ticks == 5
+
+
+@pytest.mark.parametrize("make, slider, playhead", [
+    (lambda: ck.viz.widgets.ch01.sprite_player(durations=0.1, interval=100), "frame", lambda a: a.controller.current),
+    (lambda: ck.viz.widgets.ch02.puppet_app(), "time", lambda a: a.rig.skeleton_controller.time)])
+def test_the_playhead_slider_moves_with_the_figure_not_with_the_tick(make, slider, playhead):
+    app = make()
+    drawn = []
+    draw = app.draw
+    app.draw = lambda: None  # a drawer thread that has not got round to the ticks' frame yet
+    app.player.tick(3)
+    assert getattr(app, slider).value == 0 and playhead(app) != 0  # the figure shows tick 0: so does the slider
+    app.draw = lambda: (draw(), drawn.append(playhead(app)))
+    app.redraw()
+    assert drawn and getattr(app, slider).value == pytest.approx(playhead(app))
+    assert app.redraws.count == 3  # the first frame, the skipped one, this one: setting the slider drew nothing more
 
 
 def test_player_step_plays_without_the_play_and_checks_its_input():

@@ -57,13 +57,13 @@ def _label_xy(ax) -> None:
 LIMIT_COLOR = "C2"
 
 
-def _tidy_3d(ax, nbins: int = 4) -> None:
+def _tidy_3d(ax, nbins: int = 4, labelsize: float = 7) -> None:
     """Few ticks and small tick labels on a 3D axes, so that neighbouring labels do not overlap."""
     from matplotlib.ticker import MaxNLocator
 
     for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
         axis.set_major_locator(MaxNLocator(nbins))
-    ax.tick_params(labelsize=7, pad=0)
+    ax.tick_params(labelsize=labelsize, pad=0)
 
 
 def plot_chain(chain, angles, ax=None, color="k", alpha=1.0, limits=True, lw=2.5, label=None):
@@ -665,7 +665,7 @@ def plot_limb_reach(skeleton, target, poles: dict, limb=("l_shoulder", "l_elbow"
         ax.set_ylabel("z")
         ax.set_zlabel("y")
         ax.view_init(elev=18, azim=-48)
-        _tidy_3d(ax)
+        _tidy_3d(ax, nbins=3, labelsize=8)  # three ticks: room for labels a student can read
         ax.set_title(f"{name}\n{L.result.reason}, error {L.result.error:.1e} (y up)", fontsize=9)
     # tight_layout does not see 3D axis labels: leave room for each panel's vertical label explicitly
     fig.subplots_adjust(left=0.0, right=0.96, bottom=0.12, top=0.9, wspace=0.12)

@@ -22,6 +22,7 @@ import numpy as np
 from ..errors import ShapeError
 from ..hierarchy import Hierarchy, Pose, combine, forward_kinematics
 from ..skinning.measure import identity_deviation
+from .affine_image import draw_affine_image
 from .figure import Figure
 
 __all__ = [
@@ -327,7 +328,10 @@ def draw_matrix(ax, m, title: str | None = None, precision: int = 2, tol: float 
     orange = np.array([1.0, 0.92, 0.80]) * (1 - strength) + np.array([0.98, 0.60, 0.25]) * strength
     rgb[:] = orange
     rgb[same] = (0.86, 0.95, 0.86)
-    artists: list = [ax.imshow(rgb, interpolation="nearest")]
+    # the cells as imshow(rgb) puts them (pixel centres on whole numbers, row 0 at the top), drawn
+    # through one Pillow resample: imshow's masked-array and colormap passes cost a live app ~20 ms a frame
+    artists: list = [draw_affine_image(ax, np.round(255 * rgb).astype(np.uint8), extent=(-0.5, 3.5, 3.5, -0.5))]
+    ax.set(xlim=(-0.5, 3.5), ylim=(3.5, -0.5), aspect="equal")
     for r in range(4):
         for c in range(4):
             v = 0.0 if abs(m[r, c]) < 0.5 * 10 ** (-precision) else m[r, c]
@@ -401,14 +405,23 @@ def plot_identity_deviation(S, names: Sequence[str], ax=None, title: str = r"$\|
 
     Returns the new Figure, or None when drawing into a given ``ax``.
     """
+    from matplotlib.patches import Rectangle
+
     d = identity_deviation(S)
     fig = None
     if ax is None:
         fig = Figure(figsize=(max(4.0, 0.32 * len(d) + 1.5), 3.0), layout="constrained")
         ax = fig.add_subplot(1, 1, 1)
-    ax.bar(range(len(d)), d, color=[CURRENT_COLOR if v > 1e-9 else "0.7" for v in d])
-    ax.set_xticks(range(len(d)))
-    ax.set_xticklabels(names, rotation=70, fontsize=7)
+    # the bars as ax.bar makes them (width 0.8 about each joint's index), added without the data-limit
+    # update ax.bar does per bar (the limits are set below): a live app draws them every frame
+    for i, v in enumerate(d):
+        ax.add_artist(Rectangle((i - 0.4, 0.0), 0.8, float(v), facecolor=CURRENT_COLOR if v > 1e-9 else "0.7",
+                                edgecolor="none", linewidth=0))
+    pad = 0.05 * (len(d) - 0.2)  # ax.bar's autoscaled x limits: the bars' span and 5 % margins
+    ax.set_xlim(-0.4 - pad, len(d) - 0.6 + pad)
+    if [t.get_text() for t in ax.get_xticklabels()] != list(names):  # a live figure's ticks stay as they are
+        ax.set_xticks(range(len(d)))
+        ax.set_xticklabels(names, rotation=70, fontsize=7)
     ax.set_ylim(0, ymax if ymax is not None else max(1.0, float(d.max()) * 1.1))
     ax.set_title(title, fontsize=10)
     ax.grid(True, axis="y", linewidth=0.4, alpha=0.5)

@@ -267,7 +267,7 @@ def _frame13():
 
 
 def _pingpong_choice(options):
-    d, t = [0.25] * 3, 1.0
+    d, t = [0.25] * 3, 0.9  # 0.6 s on the way back: inside a keyframe, on no boundary
     now, later = _keyframe_at(d, t, "pingpong"), _keyframe_at(d, t + 1e-3, "pingpong")
     where = f"keyframe {now[0]}, moving {'backwards' if later < now else 'forwards'}"
     return next(k for k, v in options.items() if v == where)
@@ -306,10 +306,10 @@ def _answer_tasks():
                          "c": "neither needs a special case"}), "a", difficulty=2,
                  explanation="An offset is column / columns either way. A pixel is whole: each belongs to the cell containing its "
                              "centre, and a filter must not read across the edge, or the neighbouring frame bleeds in."),
-        question("01.self_pingpong", "Check yourself 4: 3 pingpong keyframes of 0.25 s after 1.0 s", _PINGPONG_OPTIONS,
+        question("01.self_pingpong", "Check yourself 4: 3 pingpong keyframes of 0.25 s after 0.9 s", _PINGPONG_OPTIONS,
                  _pingpong_choice(_PINGPONG_OPTIONS.options), difficulty=2,
-                 explanation="T = 0.75 s; 1.0 s is 0.25 s into the way back, position 0.75 - 0.25 = 0.5 s: keyframe 2 at param 0, "
-                             "moving backwards."),
+                 explanation="T = 0.75 s; 0.9 s is 0.15 s into the way back, position 0.75 - 0.15 = 0.6 s: inside keyframe 2 "
+                             "([0.5, 0.75) s) at param 0.4, moving backwards."),
         question("01.self_ticks", "Check yourself 5: why integer ticks",
                  Choice({"a": "integers are faster to add than floats",
                          "b": "frame-sized steps are exact in ticks, so a million small updates land where one big one does",

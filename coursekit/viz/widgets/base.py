@@ -263,7 +263,9 @@ class App:
     def __init__(self, background: bool | None = None):
         self.lock = threading.RLock()
         self.errors: list[Exception] = []
-        self._quiet: dict[int, int] = {}
+        # per thread: a change made quietly on the drawer thread must not silence a student's change
+        # of the same slider handled meanwhile on the kernel's thread
+        self._quiet = threading.local()
         self.redraws = CoalescedRedraw(self._locked_draw, live_kernel() if background is None else background,
                                        on_error=self._report_error)
         self.widget = None
@@ -323,7 +325,7 @@ class App:
         """
 
         def callback(change):
-            if self._quiet.get(id(widget)):
+            if getattr(self._quiet, "counts", {}).get(id(widget)):
                 return
             if handler is not None:
                 with self.lock:
@@ -336,13 +338,14 @@ class App:
     @contextlib.contextmanager
     def quiet(self, *widgets):
         """Change ``widgets`` (e.g. a slider that follows the playhead) without running their handlers."""
+        counts = self._quiet.__dict__.setdefault("counts", {})
         for w in widgets:
-            self._quiet[id(w)] = self._quiet.get(id(w), 0) + 1
+            counts[id(w)] = counts.get(id(w), 0) + 1
         try:
             yield
         finally:
             for w in widgets:
-                self._quiet[id(w)] -= 1
+                counts[id(w)] -= 1
 
     # -- showing images ----------------------------------------------------------------------------
 
@@ -466,9 +469,9 @@ class Player:
         Milliseconds between ticks.
     description : str
         The Play's label.
-    follow : (ipywidgets.Widget, callable), optional
-        ``(widget, read)``: after every advance ``widget.value = read()``, inside :meth:`App.quiet`
-        (the slider shows the playhead without seeking it, and without a redraw of its own).
+    follow : ipywidgets.Widget, optional
+        A slider that shows the playhead: the app's ``draw`` calls :meth:`show_playhead` with the value
+        of the state it drew, so the slider moves with the figure, not ahead of it when the tick arrives.
     update : callable, optional
         ``update(dt)``, called once per tick instead of ``advance`` (give one of the two).
 
@@ -508,11 +511,16 @@ class Player:
             out = None
         else:
             out = self.advance(ticks * dt, ticks)
-        if self.follow is not None:
-            widget, read = self.follow
-            with self.app.quiet(widget):
-                widget.value = read()
         return out
+
+    def show_playhead(self, value) -> None:
+        """Set the :attr:`follow` slider to ``value`` (the playhead of the frame being shown) without seeking.
+
+        Inside :meth:`App.quiet`: the slider shows the playhead and asks for no redraw of its own.
+        """
+        if self.follow is not None and self.follow.value != value:
+            with self.app.quiet(self.follow):
+                self.follow.value = value
 
     def _on_value(self, change):
         new = int(change["new"])

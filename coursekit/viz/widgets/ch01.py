@@ -102,7 +102,7 @@ class SpritePlayer(App):
         self.frame = W.IntSlider(value=0, min=0, max=len(self.frames) - 1, description="keyframe")
         # set after the Play is made, so that the widgets are created (and stored in the executed
         # notebook's widget state) in the order of the layout
-        self.player.follow = (self.frame, lambda: self.controller.current)
+        self.player.follow = self.frame
         self.mode = W.Dropdown(options=list(MODES), value="loop", description="mode")
         self.rate = W.FloatSlider(value=1.0, min=-3.0, max=3.0, step=0.25, description="rate")
         self.origin = W.Dropdown(options=["bottom-left", "top-left"], value="bottom-left", description="v origin")
@@ -138,6 +138,7 @@ class SpritePlayer(App):
         axes = self.live.fig.axes
         self.show_live(self.image, self.live, lambda: _draw_sprite_player(axes, self.asset, self.frames,
                                                                           c.current, origin))
+        self.player.show_playhead(c.current)  # with the figure and the readout, never a tick ahead of them
         self.readout.value = (
             f"<code>t = {c.time:.3f} s &nbsp; current = {c.current} &nbsp; param = {c.param:.2f} &nbsp; "
             f"cell = {cell} &nbsp; uvOffset = ({off[0]:.4f}, {off[1]:.4f}) &nbsp; uvScale = "

@@ -46,8 +46,8 @@ def _puppet_canvas(rig, channel: tuple[str, str]):
     from ...cutout import CHANNELS
     from ..figure import Figure
 
-    fig = Figure(figsize=(8.6, 4.2))
-    fig.subplots_adjust(left=0.03, right=0.98, bottom=0.12, top=0.9, wspace=0.15)
+    fig = Figure(figsize=(8.6, 4.5))
+    fig.subplots_adjust(left=0.03, right=0.98, bottom=0.2, top=0.91, wspace=0.15)
     a0, a1 = fig.subplots(1, 2, gridspec_kw=dict(width_ratios=(1, 1.4)))
     a0.set(xlim=(-70, 70), ylim=(-5, 225), aspect="equal", xticks=[], yticks=[])
     j, c = rig.hierarchy.index(channel[0]), CHANNELS.index(channel[1])
@@ -61,17 +61,14 @@ def _puppet_canvas(rig, channel: tuple[str, str]):
     a1.set_ylabel(f"{channel[0]} {channel[1]}")
     a1.set_title(f"{rig.controller_count} keyframe controllers: skeleton + {rig.controller_count - 1} animated parts",
                  fontsize=9)
-    a1.legend(fontsize=8, loc="upper right")  # drawn by _draw_puppet, over the moving line
+    # below the axes: inside, some channel's curve would run under it wherever it went
+    a1.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=3, frameon=False)
     return fig
 
 
 def _draw_puppet(axes, rig, channel: tuple[str, str], cells: dict | None = None) -> None:
-    """What the playheads change: the rig's parts and joints, its title, the current pose on the channel's curves.
-
-    The canvas's legend is drawn here too, over the moving line, from its cached pixels.
-    """
+    """What the playheads change: the rig's parts and joints, its title, the current pose on the channel's curves."""
     from ...cutout import CHANNELS
-    from ..cached_pixels import CachedPixels
     from ..figure import title_text
     from ..sprites import draw_rig, rig_title
 
@@ -82,7 +79,6 @@ def _draw_puppet(axes, rig, channel: tuple[str, str], cells: dict | None = None)
     sp = rig.pose_parameter
     a1.axvline(sp, color="0.4", lw=1)
     a1.plot([sp], [rig.local_channels()[j, c]], "s", color="k")
-    a1.add_artist(CachedPixels(a1.get_legend()))
 
 
 class PuppetApp(App):
@@ -111,7 +107,7 @@ class PuppetApp(App):
         self.play = self.player.play
         self.time = W.FloatSlider(value=0.0, min=0.0, max=total, step=total / 100, description="skeleton t",
                                   readout_format=".2f")
-        self.player.follow = (self.time, lambda: self.rig.skeleton_controller.time)  # as in ch01: Play first
+        self.player.follow = self.time  # as in ch01: set after the Play is made
         self.interpolation = W.Dropdown(options=["catmull-rom", "linear", "step"], value=self.rig.interpolation,
                                         description="pose to pose", style={"description_width": "initial"})
         self.rate = W.FloatSlider(value=1.0, min=-2.0, max=2.0, step=0.25, description="rate")
@@ -146,6 +142,7 @@ class PuppetApp(App):
         axes = self.live.fig.axes
         self.show_live(self.image, self.live, lambda: _draw_puppet(axes, rig, self.channel, self._cells))
         sc = rig.skeleton_controller
+        self.player.show_playhead(sc.time)
         frames = rig.part_frames()
         parts = ", ".join(f"{n}: cell {frames[i]}" for i, n in enumerate(p.name for p in rig.parts)
                           if n in rig.part_controllers)

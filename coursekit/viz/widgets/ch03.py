@@ -126,16 +126,16 @@ class CombineApp(App):
         # longest delta translation: the view's limits hold for every slider setting (no frame redraws the axes)
         reach = sum(self.skeleton.lengths) + float(np.hypot(MOVE_METRES, MOVE_METRES))
         self._extent = np.array([[-reach, -reach, 0.0], [reach, reach, 0.0]])
-        style = {"description_width": "110px"}
+        style = {"description_width": "140px"}  # "shoulder rot (deg)" in full
         self.sliders = {
             f"{j} rot": W.IntSlider(value=0, min=-180, max=180, step=5, description=f"{j} rot (deg)", style=style,
-                                    layout=W.Layout(width="360px"))
+                                    layout=W.Layout(width="390px"))
             for j in self.rot_joints
         }
         for axis in ("dx", "dy"):
             self.sliders[f"{self.move_joint} {axis}"] = W.FloatSlider(
                 value=0.0, min=-MOVE_METRES, max=MOVE_METRES, step=0.05, description=f"{self.move_joint} {axis} (m)",
-                style=style, layout=W.Layout(width="360px"), readout_format=".2f")
+                style=style, layout=W.Layout(width="390px"), readout_format=".2f")
         self.mode = W.ToggleButtons(options=["concatenate", "add"], value="concatenate", description="combine:")
         self.readout = W.HTML()
         self.image = self.figure_widget()

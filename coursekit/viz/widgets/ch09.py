@@ -109,7 +109,8 @@ class CandyApp(App):
                                    continuous_update=True, layout=W.Layout(width="520px"))
         self.player = Player(self, self._advance, self.interval)
         self.play = self.player.play
-        self.readout = W.HTML()
+        # two lines kept for it: the second (past 180°) comes and goes without moving the plot below
+        self.readout = W.HTML(layout=W.Layout(min_height="2.8em"))
         self.view = self.image_widget()
         self.plot = self.figure_widget()
         pv = None if backend == "matplotlib" else render.pyvista()
@@ -340,8 +341,8 @@ class CandyApp(App):
         word = "middle ring radius" if motion == "twist" else "joint ring, least distance to the joint"
         flip = ""
         if motion == "twist" and deg > 180:
-            flip = (f"<br>Past 180°: the child's rotation is nearer to {deg - 360:.0f}° than to {deg:.0f}°, so DQS "
-                    f"blends the short way and the middle ring turns by {(deg - 360) / 2:.0f}°, not {deg / 2:.0f}°.")
+            flip = (f"<br>Past 180°: the child's rotation is nearer {deg - 360:.0f}° than {deg:.0f}°; DQS blends the "
+                    f"short way (middle ring {(deg - 360) / 2:.0f}°, not {deg / 2:.0f}°).")
         self.readout.value = (
             f"<b>{motion} {deg:.0f}°</b>: {word} / r: LBS <b>{m.lbs_radius[0]:.3f}</b>, DQS <b>{m.dqs_radius[0]:.3f}</b>; "
             f"volume / rest: LBS <b>{m.lbs_volume[0]:.3f}</b>, DQS <b>{m.dqs_volume[0]:.3f}</b>{flip}"
