@@ -203,7 +203,7 @@ def _error_axes(ax, tol: float | None = 1e-6) -> None:
         ax.axhline(tol, color="0.5", ls="--", lw=1)
     # plain "1e-06" labels: no mathtext needed to draw the ticks
     ax.yaxis.set_major_formatter(LogFormatter(labelOnlyBase=True))
-    ax.set_xlabel("iteration")
+    ax.set_xlabel("iteration (linear to 10, logarithmic after)")
     ax.set_ylabel("end effector error")
 
 
@@ -211,10 +211,13 @@ def _error_axes(ax, tol: float | None = 1e-6) -> None:
 ERROR_FLOOR = 1e-17
 
 
-def _draw_error_curves(ax, results: dict, floor: float = ERROR_FLOOR) -> None:
+def _draw_error_curves(ax, results: dict, floor: float = ERROR_FLOOR, highlight: str | None = None) -> None:
+    """One error curve per solver; ``highlight``'s thicker and on top (two solvers' curves often coincide)."""
     for name, r in results.items():
         e = np.maximum(np.asarray(r.errors), floor)
-        ax.plot(np.arange(len(e)), e, "-o", ms=2.5, color=COLORS.get(name), label=f"{name} ({len(e) - 1})")
+        top = name == highlight
+        ax.plot(np.arange(len(e)), e, "-o", ms=4 if top else 2.5, lw=2.5 if top else 1.5, zorder=3 if top else 2,
+                color=COLORS.get(name), label=f"{name} ({len(e) - 1})")
 
 
 def _error_legend(ax, names, **kwargs):

@@ -123,12 +123,13 @@ def draw_sheet_grid(ax, img, sheet: SpriteSheet, origin: str = "bottom-left", nu
         out.append(ax.add_patch(Rectangle((u0, v0), u1 - u0, v1 - v0, fill=False, lw=0.6, ec="0.3")))
         if numbers and sheet.count <= 64:
             y = v1 - 0.04 * (v1 - v0) if not top_left else v0 + 0.04 * (v1 - v0)
-            out.append(ax.text(u0 + 0.02 * (u1 - u0), y, str(i), fontsize=7, color="k", va="top",
+            out.append(ax.text(u0 + 0.02 * (u1 - u0), y, str(i), fontsize=8, color="k", va="top",
                                bbox=dict(boxstyle="square,pad=0.1", fc="w", ec="none", alpha=0.7)))
     ax.set_xlim(-0.02, 1.02)
     ax.set_ylim((-0.02, 1.02) if not top_left else (1.02, -0.02))
     ax.set_xlabel("u")
-    ax.set_ylabel("v" + ("  (down: top-left origin)" if top_left else "  (up: bottom-left origin, the image flipped on load)"))
+    # two lines: in one, the bottom-left case is taller than a small sheet's axes
+    ax.set_ylabel("v" + ("  (down: top-left origin)" if top_left else "  (up: bottom-left origin,\nthe image flipped on load)"))
     ax.set_aspect("equal" if img.shape[0] == img.shape[1] else "auto")
     if credit:
         out.append(ax.text(0, -0.1, credit, transform=ax.transAxes, fontsize=7, color="0.35", va="top"))

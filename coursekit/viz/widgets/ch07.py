@@ -120,7 +120,7 @@ def _draw_ik(axes, chain, target, results: dict, method: str) -> None:
     vik._draw_iterations(left, chain, r, target, color=vik.COLORS[method])
     title_text(left, vik._iteration_title(r))
     right.set_xlim(*_iteration_axis(max(len(x.errors) - 1 for x in results.values())))
-    vik._draw_error_curves(right, results, floor=IK_ERROR_FLOOR)
+    vik._draw_error_curves(right, results, floor=IK_ERROR_FLOOR, highlight=method)
 
 
 class IKApp(App):
@@ -185,8 +185,9 @@ class IKApp(App):
         r = results[method]
         self.results = results
         runs = ", ".join(f"{m} {x.iterations}" for m, x in results.items())
+        why = "" if r.reason == "converged" else f"<br>{r.reason}"  # the reason adds nothing to converged=True
         self.status.value = (f"<b>{method}</b>: converged={r.converged}, {r.iterations} iterations, "
-                             f"error {r.error:.2e}<br>{r.reason}<br>iterations: {runs}")
+                             f"error {r.error:.2e}{why}<br>iterations: {runs}")
         live = self.live = self._live(chain)
         self.show_live(self.image, live, lambda: _draw_ik(live.fig.axes, chain, target, results, method))
 

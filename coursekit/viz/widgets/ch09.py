@@ -109,8 +109,9 @@ class CandyApp(App):
                                    continuous_update=True, layout=W.Layout(width="520px"))
         self.player = Player(self, self._advance, self.interval)
         self.play = self.player.play
-        # two lines kept for it: the second (past 180°) comes and goes without moving the plot below
-        self.readout = W.HTML(layout=W.Layout(min_height="2.8em"))
+        # two lines kept for it (an HTML widget's line is 28 px, --jp-widgets-inline-height): the second
+        # (past 180°) comes and goes without moving the plot below
+        self.readout = W.HTML(layout=W.Layout(min_height="56px"))
         self.view = self.image_widget()
         self.plot = self.figure_widget()
         pv = None if backend == "matplotlib" else render.pyvista()
