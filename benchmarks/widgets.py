@@ -80,7 +80,8 @@ def _notebook(root: Path, name: str, expression: str) -> str:
     return path.name
 
 
-def _measure(page, steps: int, play_seconds: float) -> dict:
+def _measure(page, steps: int, play_seconds: float, traffic: dict | None = None) -> dict:
+    """Steps and Play of the app on ``page``; with ``traffic`` (:func:`_watch_traffic`), Play's diagnosis too."""
     row: dict = {"steps": [], "fps": None, "mode": page.evaluate(_WATCH)}
     if row["mode"] is None:
         return row
@@ -100,7 +101,7 @@ def _measure(page, steps: int, play_seconds: float) -> dict:
             row["steps"].append(swap - key)
     play = page.locator(".widget-play button").first
     if play.count():
-        cdp = page.context.new_cdp_session(page) if diagnose else None
+        cdp = page.context.new_cdp_session(page) if traffic is not None else None
         if cdp is not None:
             cdp.send("Performance.enable")
             metrics0 = _metrics(cdp)
@@ -110,10 +111,10 @@ def _measure(page, steps: int, play_seconds: float) -> dict:
         play.click()
         page.wait_for_timeout(int(1000 * play_seconds))
         n, t1 = page.evaluate("[window.__ck.swaps.length, performance.now()]")
-        page.locator(".widget-play button").nth(1).click()  # pause
+        page.locator(".widget-play button").nth(1).click()  # stop (while playing, the first button is pause)
         seconds = (t1 - t0) / 1000
         row["fps"] = (n - before) / seconds
-        if cdp is not None:
+        if cdp is not None and traffic is not None:
             metrics1 = _metrics(cdp)
             busy = {k: (metrics1[k] - metrics0[k]) / seconds for k in _BUSY}
             row["diagnosis"] = {"messages sent/s": traffic["sent"] / seconds,
@@ -131,12 +132,10 @@ def _metrics(cdp) -> dict:
     return {m["name"]: m["value"] for m in cdp.send("Performance.getMetrics")["metrics"]}
 
 
-#: Websocket frames of the page being measured (``--diagnose``): counts since the last reset.
-traffic = {"sent": 0, "received": 0, "received_bytes": 0}
-diagnose = False
+def _watch_traffic(page) -> dict:
+    """Counts of ``page``'s websocket frames (``--diagnose``), kept up to date in the dict returned."""
+    traffic = {"sent": 0, "received": 0, "received_bytes": 0}
 
-
-def _watch_traffic(page) -> None:
     def on_socket(ws):
         def sent(_payload):
             traffic["sent"] += 1
@@ -149,6 +148,7 @@ def _watch_traffic(page) -> None:
         ws.on("framereceived", received)
 
     page.on("websocket", on_socket)
+    return traffic
 
 
 def main(argv=None) -> int:
@@ -161,8 +161,6 @@ def main(argv=None) -> int:
     parser.add_argument("--diagnose", action="store_true",
                         help="also print, for Play, the websocket messages and the page's busy time per second")
     args = parser.parse_args(argv)
-    global diagnose
-    diagnose = args.diagnose
     sys.path.insert(0, str(REPO / "tests"))
     try:
         import test_browser as tb  # the browser test's JupyterLab and chromium settings
@@ -201,14 +199,13 @@ def _run_app(tb, browser, lab, path: str, args) -> dict:
     context = browser.new_context(viewport={"width": 1280, "height": 800})
     page = context.new_page()
     page.set_default_timeout(120_000)
-    if diagnose:
-        _watch_traffic(page)
+    traffic = _watch_traffic(page) if args.diagnose else None
     try:
         tb._open(page, lab, path)
         tb._run_all(page)
         page.locator(_FIGURE).first.wait_for(state="visible")
         page.wait_for_timeout(1000)
-        return _measure(page, args.steps, args.play_seconds)
+        return _measure(page, args.steps, args.play_seconds, traffic)
     except Exception as exc:  # one app that cannot run (no data) is a row, not the end
         return {"error": f"{type(exc).__name__}: {str(exc).splitlines()[0][:80]}"}
     finally:

@@ -325,7 +325,7 @@ class App:
         """
 
         def callback(change):
-            if getattr(self._quiet, "counts", {}).get(id(widget)):
+            if self._quiet_counts().get(id(widget)):
                 return
             if handler is not None:
                 with self.lock:
@@ -338,7 +338,7 @@ class App:
     @contextlib.contextmanager
     def quiet(self, *widgets):
         """Change ``widgets`` (e.g. a slider that follows the playhead) without running their handlers."""
-        counts = self._quiet.__dict__.setdefault("counts", {})
+        counts = self._quiet_counts()
         for w in widgets:
             counts[id(w)] = counts.get(id(w), 0) + 1
         try:
@@ -346,6 +346,10 @@ class App:
         finally:
             for w in widgets:
                 counts[id(w)] -= 1
+
+    def _quiet_counts(self) -> dict[int, int]:
+        """This thread's count of :meth:`quiet` blocks open per widget id."""
+        return self._quiet.__dict__.setdefault("counts", {})
 
     # -- showing images ----------------------------------------------------------------------------
 
