@@ -281,11 +281,25 @@ class CutoutRig:
             raise CutoutError(f"part index {part} is out of range 0..{len(self.parts) - 1}")
         return int(part)
 
-    def part_world_matrices(self, s: float | None = None) -> np.ndarray:
-        r"""``(p, 4, 4)`` each plane's world matrix :math:`K_{joint}\,P_{part}` (default UVs to world)."""
-        K = self.world_matrices(s)
-        P = np.array([p.plane_matrix() for p in self.parts]).reshape(-1, 4, 4)
-        return K[np.asarray(self._part_joint, dtype=np.int64)] @ P
+    def part_world_matrices(self, s: float | None = None, K: np.ndarray | None = None) -> np.ndarray:
+        r"""``(p, 4, 4)`` each plane's world matrix :math:`K_{joint}\,P_{part}` (default UVs to world).
+
+        ``K``, the joints' world transforms of the pose (:meth:`world_matrices`), if the caller has them.
+        """
+        if K is None:
+            K = self.world_matrices(s)
+        return K[np.asarray(self._part_joint, dtype=np.int64)] @ self.plane_matrices()
+
+    def plane_matrices(self) -> np.ndarray:
+        """``(p, 4, 4)`` every part's :meth:`SpritePart.plane_matrix`, in one batch."""
+        if not self.parts:
+            return np.zeros((0, 4, 4))
+        size = np.array([p.size for p in self.parts], dtype=np.float64)
+        pivot = np.array([p.pivot for p in self.parts], dtype=np.float64)
+        geom = np.broadcast_to(np.eye(4), (len(self.parts), 4, 4)).copy()
+        geom[:, 0, 0], geom[:, 1, 1] = size[:, 0], size[:, 1]
+        geom[:, :2, 3] = -pivot * size
+        return pose2d_matrices(np.array([p.offset for p in self.parts], dtype=np.float64)) @ geom
 
     def part_corners(self, s: float | None = None) -> np.ndarray:
         """``(p, 4, 2)`` world corners of each plane at default UVs (0,0), (1,0), (1,1), (0,1)."""

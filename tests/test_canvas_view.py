@@ -17,12 +17,13 @@ difference of at most 2 levels.
 
 from __future__ import annotations
 
+import contextlib
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -76,7 +77,7 @@ def wrong_pixels(ops: np.ndarray, still: np.ndarray) -> np.ndarray:
 
 def _replayed(view):
     frame = view.last
-    background = R.png_rgba(view.asset(view._last[0]["background"]))
+    background = R.png_rgba(view.asset(view.last_background))
     pictures = {k: R.png_rgba(view.asset(k)) for k in frame.pictures}
     return R.replay(frame, background, pictures, 1.0)
 
@@ -195,7 +196,7 @@ def test_a_frame_the_recorder_cannot_draw_goes_as_the_agg_png(page):
     assert view.show(live, lambda: ax.tripcolor(x, y, [0.0, 0.5, 1.0], shading="gouraud")) is False
     assert view.fallbacks == 1 and view.last is None
     (asset, png), (frame, _) = sent
-    assert asset["kind"] == "asset" and frame["kind"] == "frame" and frame["background"] == asset["key"]
+    assert asset["kind"] == "asset" and frame["kind"] == "frames" and frame["frames"][0]["background"] == asset["key"]
     assert np.array_equal(R.png_rgba(png[0]), R.png_rgba(live.frame(lambda: ax.tripcolor(x, y, [0.0, 0.5, 1.0],
                                                                                           shading="gouraud"))))
     # a hatch, too
@@ -217,20 +218,163 @@ def test_the_view_sends_the_background_and_pictures_once_and_again_when_asked(pa
     for y in (0.2, 0.3, 0.4):
         assert view.show(live, draw(y))
     kinds = [m["kind"] for m in sent]
-    assert kinds == ["asset", "asset", "frame", "frame", "frame"], kinds  # background, picture, 3 frames
-    assert sent[0]["key"] == live.background_key and sent[2]["background"] == sent[0]["key"]
+    assert kinds == ["asset", "asset", "frames", "frames", "frames"], kinds  # background, picture, 3 frames
+    assert sent[0]["key"] == live.background_key and sent[2]["frames"][0]["background"] == sent[0]["key"]
     ax.set_title("new")  # the background changes: sent once more
     view.show(live, draw(0.5))
-    assert [m["kind"] for m in sent[5:]] == ["asset", "frame"] and sent[5]["key"] == live.background_key
+    assert [m["kind"] for m in sent[5:]] == ["asset", "frames"] and sent[5]["key"] == live.background_key
     sent.clear()
     view._on_page(view, {"kind": "need", "keys": [live.background_key]}, [])  # a reloaded page
-    assert [m["kind"] for m in sent] == ["asset", "frame"]
+    assert [m["kind"] for m in sent] == ["asset", "frames"]
     sent.clear()
     view._on_page(view, {"kind": "hello"}, [])
-    assert [m["kind"] for m in sent] == ["frame"]
+    assert [m["kind"] for m in sent] == ["frames"]
     view._on_page(view, "garbage", [])
     view._on_page(view, {"kind": "need", "keys": [3, None, "no such key"]}, [])
-    assert [m["kind"] for m in sent] == ["frame", "frame"]
+    assert [m["kind"] for m in sent] == ["frames", "frames"]
+
+
+# --------------------------------------------------------------------- Play: frames sent ahead
+
+
+def _playing_apps():
+    from coursekit.viz.widgets import ch01, ch02, ch07
+
+    return {
+        "ch01 sprite player": lambda: ch01.sprite_player(background=False),
+        "ch02 puppet": lambda: ch02.puppet_app(background=False),
+        "ch02 gbot": lambda: ch02.gbot_app(background=False),
+        "ch07 path": lambda: ch07.path_app(background=False),
+    }
+
+
+def _frames(message, kept: dict) -> dict:
+    """The (header, buffers) of each frame of a "frames" message, by its tick, as the page reads it.
+
+    ``kept`` maps the ids of the whole frames met so far to them (the page's ``byId``): a ``{"ref": id}``
+    entry is the frame kept by that id, which must be there.
+    """
+    content, buffers = message
+    assert content["kind"] == "frames"
+    out, b = {}, 0
+    for i, h in enumerate(content["frames"]):
+        if "ref" in h:
+            assert h["ref"] in kept, f"the kernel named frame {h['ref']}, which it never sent"
+            out[content["tick"] + i] = kept[h["ref"]]
+            continue
+        frame = ({k: v for k, v in h.items() if k != "id"}, buffers[b:b + 3])
+        b += 3
+        kept[h["id"]] = out[content["tick"] + i] = frame
+    assert b == len(buffers)
+    return out
+
+
+def _play_and_listen(app, view):
+    sent = []
+    view.send = lambda content, buffers=None: sent.append((content, buffers))
+    view.recorded_kept = 0  # every frame recorded from the model, none reused: a wrong prediction shows
+    view._recorded.clear()
+    view._page_frames.clear()  # and sent whole: the listener here has none of the frames sent before
+    app.play.playing = True
+    return sent
+
+
+def _predictions_hold(app, view, ticks: int) -> None:
+    """Tick the Play ``ticks`` times, one at a time: each kernel frame is the one sent ahead for its tick."""
+    sent = _play_and_listen(app, view)
+    ahead: dict = {}
+    kept: dict = {}
+    for _ in range(ticks):
+        app.player.tick()
+        if not app.play.playing:
+            break  # the path's end: Play stopped
+        message = [m for m in sent if m[0]["kind"] == "frames"][-1]
+        got = _frames(message, kept)
+        tick = message[0]["tick"]
+        # frames not recorded before: at most record_ahead of them a message (here none is kept)
+        assert tick == app.player.value and len(got) == 1 + view.record_ahead
+        if tick in ahead:
+            assert ahead[tick] == got[tick], f"tick {tick}: the frame sent ahead is not the one the kernel drew"
+        ahead.update({t: f for t, f in got.items() if t > tick})
+    assert ahead
+
+
+@pytest.mark.parametrize("name", list(_playing_apps()))
+def test_while_playing_the_frames_sent_ahead_are_the_ones_the_ticks_bring(page, name):
+    app = _playing_apps()[name]()
+    if getattr(app, "scene", True) is None:
+        pytest.skip("gBot's data is not available here")
+    _predictions_hold(app, app.image, 9)
+
+
+def test_the_paths_frames_ahead_stop_at_its_end(page):
+    from coursekit.viz.widgets import ch07
+
+    app = ch07.path_app(background=False)
+    app.frame.value = app.frame.max - 2 * app.points_per_tick - 1
+    sent = _play_and_listen(app, app.image)
+    app.player.tick()
+    got = _frames([m for m in sent if m[0]["kind"] == "frames"][-1], {})
+    # 9 points from the end: its frame, one 8 points on, and the end, where the Play stops
+    assert len(got) == 3 and app.frame.value == app.frame.max - 9
+    app.player.tick(2)
+    assert app.frame.value == app.frame.max and not app.play.playing
+
+
+@settings(max_examples=12)  # each example makes an app and records ~30 frames (about 0.5 s)
+@given(rate=st.sampled_from([-3.0, -1.25, -0.5, 0.25, 1.0, 2.75]), mode=st.sampled_from(["loop", "pingpong", "clamp"]),
+       start=st.integers(0, 7), ticks=st.integers(1, 4))
+def test_the_sprite_players_predictions_hold_at_any_rate_and_mode(rate, mode, start, ticks):
+    """Hypothesis: whatever the rate, mode and keyframe, each tick's frame is the one sent ahead for it."""
+    import os
+
+    from coursekit.viz.widgets import ch01
+
+    saved = os.environ.get("COURSEKIT_WIDGET_RENDERER")
+    os.environ["COURSEKIT_WIDGET_RENDERER"] = "page"  # the fixture is function-scoped: set it per example
+    try:
+        app = ch01.sprite_player(background=False)
+        app.mode.value, app.rate.value, app.frame.value = mode, rate, start
+        app.player.tick(ticks)  # a jump of several ticks first, as a late Play sends them
+        _predictions_hold(app, app.image, 4)
+    finally:
+        if saved is None:
+            os.environ.pop("COURSEKIT_WIDGET_RENDERER")
+        else:
+            os.environ["COURSEKIT_WIDGET_RENDERER"] = saved
+
+
+def test_frames_are_sent_ahead_only_while_playing_and_kept_by_their_state(page):
+    """Not playing: one frame a message. Playing a loop twice: the second time nothing is recorded again
+    and nothing is sent whole again (the page has every frame, named by id); a new view gets them whole."""
+    from coursekit.viz.widgets import ch01
+
+    app = ch01.sprite_player(background=False)
+    sent = []
+    app.image.send = lambda content, buffers=None: sent.append((content, buffers or []))
+    app.player.tick()
+    assert [len(m["frames"]) for m, _ in sent if m["kind"] == "frames"] == [1]
+    kept: dict = {}
+    _frames(sent[-1], kept)
+    app.play.playing = True
+    loop = round(app.controller.total_duration / app.player.dt)  # 16 ticks of 50 ms
+    for _ in range(loop):
+        app.player.tick()
+        _frames(sent[-1], kept)
+    recorded, before = app.image.recordings, len(sent)
+    for _ in range(loop):
+        app.player.tick()
+        got = _frames(sent[-1], kept)
+        assert len(got) == 1 + app.player.ahead
+    assert app.image.recordings == recorded
+    again = sent[before:]
+    assert all(not buffers and all("ref" in h for h in m["frames"]) for m, buffers in again), \
+        "a frame the page has was sent whole again"
+    app.image._on_page(app.image, {"kind": "hello"}, [])  # a new view: the last message again, whole
+    _frames(sent[-1], {})  # every frame whole, or named after it came whole in the same message (a loop's repeat)
+    app.play.playing = False
+    app.player.tick()
+    assert len(sent[-1][0]["frames"]) == 1
 
 
 def test_settle_calls_once_after_the_last_poke():
@@ -274,68 +418,81 @@ def test_a_live_page_app_makes_its_still_only_once_it_rests(page):
 # --------------------------------------------------------------------- in JupyterLab, in chromium
 
 
-@pytest.mark.browser
-def test_in_the_lab_a_slider_step_draws_the_canvas_like_the_agg_still(tmp_path_factory):
-    """A live lab (page mode): a slider step draws an ops frame on the canvas that looks like Agg's still."""
-    import base64
-    import io
-
+@contextlib.contextmanager
+def _lab_page(tmp_path_factory, name: str, cells: list[str], scale: int = 1):
+    """A JupyterLab page (page mode) that ran a notebook of ``cells``: yields ``(page, root, errors, refused)``."""
     import nbformat
     from chromium import skip_reason
 
     if skip_reason():
         pytest.skip(skip_reason())
     import test_browser as tb
-    from PIL import Image
 
-    root = tmp_path_factory.mktemp("canvas-lab")
+    root = tmp_path_factory.mktemp(f"{name}-lab")
     nb = nbformat.v4.new_notebook()
     nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
-    nb.cells = [nbformat.v4.new_code_cell("import coursekit as ck\napp = ck.viz.widgets.ch07.ik_app()\napp"),
-                # the still the kernel holds, once the figure rests (the view's value, see App.show_live)
-                nbformat.v4.new_code_cell("import time\ntime.sleep(2 * app.still_delay + 0.5)\napp.wait()\n"
-                                          "_ = open('still.png', 'wb').write(app.image.value)\n"
-                                          "print(type(app.image).__name__, app.image.fallbacks, app.image.frames)")]
-    nbformat.write(nb, root / "canvas.ipynb")
-    lab = tb.Lab(root, tmp_path_factory.mktemp("canvas-lab-home"))
+    nb.cells = [nbformat.v4.new_code_cell(c) for c in cells]
+    nbformat.write(nb, root / f"{name}.ipynb")
+    lab = tb.Lab(root, tmp_path_factory.mktemp(f"{name}-lab-home"))
     try:
         with tb.launched() as browser:
-            context = browser.new_context(viewport={"width": 1280, "height": 800}, device_scale_factor=2)
+            context = browser.new_context(viewport={"width": 1280, "height": 800}, device_scale_factor=scale)
             refused = tb._refuse_other_ports(context, lab.port)
             page = context.new_page()
             page.set_default_timeout(120_000)
-            console: list[str] = []
-            page.on("console", lambda m: console.append(m.text) if m.type == "error" else None)
-            page.on("pageerror", lambda e: console.append(str(e)))
-            tb._open(page, lab, "canvas.ipynb")
+            errors: list[str] = []
+            page.on("console", lambda m: errors.append(m.text) if m.type == "error" or "coursekit" in m.text else None)
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            tb._open(page, lab, f"{name}.ipynb")
             tb._run_all(page)
-            view = page.locator(".jp-OutputArea-output .ck-view").first
-            view.wait_for(state="visible")
-            page.wait_for_function("document.querySelector('.ck-view').getAttribute('data-ck-frame') >= '1'")
-            before = int(view.get_attribute("data-ck-frame"))
-            handle = page.locator(".widget-slider .noUi-handle").first
-            handle.scroll_into_view_if_needed()
-            handle.focus()
-            handle.press("ArrowRight")
-            page.wait_for_function(f"+document.querySelector('.ck-view').getAttribute('data-ck-frame') > {before}",
-                                   polling="raf")
-            # the kernel's still of the same state: run the second cell again
-            cell = page.locator(".jp-Notebook .jp-CodeCell").nth(1)
-            (root / "still.png").unlink()
-            cell.locator(".jp-InputArea-editor").click()
-            page.keyboard.press("Shift+Enter")
-            page.wait_for_function(
-                "[...document.querySelectorAll('.jp-CodeCell')][1].querySelector('.jp-OutputArea-output')"
-                "?.innerText.startsWith('CanvasView')")
-            out = cell.locator(".jp-OutputArea-output").inner_text().split()
-            assert out[:2] == ["CanvasView", "0"], f"fell back to PNG frames: {out}"
-            url = page.evaluate("document.querySelector('.ck-view canvas').toDataURL('image/png')")
-            css = page.evaluate("(() => { const c = document.querySelector('.ck-view canvas');"
-                                " return [c.width, c.getBoundingClientRect().width]; })()")
-            assert int(view.get_attribute("data-ck-frame")) > before
+            page.locator(".jp-OutputArea-output .ck-view").first.wait_for(state="visible")
+            yield page, root, errors, refused
             context.close()
     finally:
         lab.stop()
+
+
+def _run_cell(page, k: int, starts: str) -> str:
+    """Run the notebook's code cell ``k`` again; its output's text, once it starts with ``starts``."""
+    cell = page.locator(".jp-Notebook .jp-CodeCell").nth(k)
+    cell.locator(".jp-InputArea-editor").click()
+    page.keyboard.press("Shift+Enter")
+    page.wait_for_function(f"[...document.querySelectorAll('.jp-CodeCell')][{k}]"
+                           f".querySelector('.jp-OutputArea-output')?.innerText.startsWith({starts!r})")
+    return cell.locator(".jp-OutputArea-output").inner_text()
+
+
+@pytest.mark.browser
+def test_in_the_lab_a_slider_step_draws_the_canvas_like_the_agg_still(tmp_path_factory):
+    """A live lab (page mode): a slider step draws an ops frame on the canvas that looks like Agg's still."""
+    import base64
+    import io
+
+    from PIL import Image
+
+    cells = ["import coursekit as ck\napp = ck.viz.widgets.ch07.ik_app()\napp",
+             # the still the kernel holds, once the figure rests (the view's value, see App.show_live)
+             "import time\ntime.sleep(2 * app.still_delay + 0.5)\napp.wait()\n"
+             "_ = open('still.png', 'wb').write(app.image.value)\n"
+             "print(type(app.image).__name__, app.image.fallbacks, app.image.frames)"]
+    with _lab_page(tmp_path_factory, "canvas", cells, scale=2) as (page, root, errors, refused):
+        view = page.locator(".jp-OutputArea-output .ck-view").first
+        page.wait_for_function("document.querySelector('.ck-view').getAttribute('data-ck-frame') >= '1'")
+        before = int(view.get_attribute("data-ck-frame"))
+        handle = page.locator(".widget-slider .noUi-handle").first
+        handle.scroll_into_view_if_needed()
+        handle.focus()
+        handle.press("ArrowRight")
+        page.wait_for_function(f"+document.querySelector('.ck-view').getAttribute('data-ck-frame') > {before}",
+                               polling="raf")
+        # the kernel's still of the same state: run the second cell again
+        (root / "still.png").unlink()
+        out = _run_cell(page, 1, "CanvasView").split()
+        assert out[:2] == ["CanvasView", "0"], f"fell back to PNG frames: {out}"
+        url = page.evaluate("document.querySelector('.ck-view canvas').toDataURL('image/png')")
+        css = page.evaluate("(() => { const c = document.querySelector('.ck-view canvas');"
+                            " return [c.width, c.getBoundingClientRect().width]; })()")
+        assert int(view.get_attribute("data-ck-frame")) > before
     canvas = np.asarray(Image.open(io.BytesIO(base64.b64decode(url.split(",", 1)[1]))).convert("RGBA"))
     still = R.png_rgba((root / "still.png").read_bytes())
     assert canvas.shape == still.shape
@@ -348,5 +505,50 @@ def test_in_the_lab_a_slider_step_draws_the_canvas_like_the_agg_still(tmp_path_f
     print(f"canvas vs still: {wrong.mean():.4%} wrong, mean {mean:.3f}")
     assert wrong.mean() <= AT_MOST_WRONG and mean <= AT_MOST_MEAN, \
         f"the canvas differs from the still: {wrong.mean():.3%} of the pixels, mean {mean:.2f}"
-    assert not console, f"console errors: {console[:5]}"
+    assert not errors, f"console errors (or warnings of coursekit's): {errors[:5]}"
     assert not refused, f"the page asked for other ports: {refused[:3]}"
+
+
+def test_at_rest_the_first_play_ticks_frames_are_sent_ahead(page):
+    """Once the figure rests, the first ticks' frames go to the page: Play starts without waiting for them."""
+    from coursekit.viz.widgets import ch01
+
+    app = ch01.sprite_player(background=False)
+    sent = []
+    app.image.send = lambda content, buffers=None: sent.append((content, buffers or []))
+    app.frame.value = 3
+    kept: dict = {}
+    _frames(sent[-1], kept)
+    assert len(sent[-1][0]["frames"]) == 1  # a step: its own frame
+    app._draw_live_stills()  # what the drawer thread does once nothing has moved for still_delay
+    message = [m for m in sent if m[0]["kind"] == "frames"][-1]
+    got = _frames(message, kept)
+    assert message[0]["tick"] == app.player.value and len(got) == 1 + app.image.record_ahead
+    app.play.playing = True
+    before = app.image.recordings
+    app.player.tick()  # the first tick's frame was among them: not recorded again
+    assert app.image.recordings == before + app.image.record_ahead  # only frames further on are new
+
+
+@pytest.mark.browser
+def test_in_the_lab_play_draws_the_frames_sent_ahead_and_the_kernel_ends_where_the_page_stopped(tmp_path_factory):
+    """A live lab: the puppet's Play (a PagePlay, its clock in the page) draws frames the kernel sent
+    ahead, more of them than it sent messages; on pause the kernel's model is at the page's last tick."""
+    cells = ["import coursekit as ck\napp = ck.viz.widgets.ch02.puppet_app()\napp",
+             "app.wait()\nc = app.rig.skeleton_controller\n"
+             "print(type(app.play).__name__, app.play.value, app.player.ticks, "
+             "round(c.time, 6), round(app.player.ticks * app.player.dt % c.total_duration, 6))"]
+    with _lab_page(tmp_path_factory, "play", cells) as (page, root, errors, refused):
+        page.wait_for_timeout(2500)  # at rest: the first ticks' frames come ahead
+        page.locator(".widget-play button").first.click()
+        page.wait_for_function("document.querySelector('.ck-view').ckStats.ticks >= 40", polling=100)
+        page.locator(".widget-play button").nth(1).click()  # pause
+        stats = page.evaluate("document.querySelector('.ck-view').ckStats")
+        assert stats["drawn"] > stats["messages"], stats  # frames came ahead: more drawn than messages
+        assert stats["ticks"] - stats["missed"] >= 20, stats
+        page.wait_for_timeout(1000)
+        name, value, ticks, time, expected = _run_cell(page, 1, "PagePlay").split()
+        # the pause sent the page's last tick: the model played exactly that many ticks of 50 ms
+        assert int(value) == int(ticks) >= 40 and float(time) == pytest.approx(float(expected), abs=1e-6)
+        assert not errors, errors
+        assert not refused, f"the page asked for other ports: {refused[:3]}"

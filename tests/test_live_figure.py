@@ -126,3 +126,25 @@ def test_a_background_comes_back_from_the_kept_ones_and_the_oldest_goes():
     assert live.full_draws == 4 and live.restored == 1
     for x, images in pngs.items():  # a restored background shows what a drawn one showed
         assert all(np.array_equal(images[0], im) for im in images), x
+
+
+def test_a_frame_that_changes_the_ticks_or_their_labels_redraws_the_background():
+    """The signature reads ticks from their locator and formatter (not from formatted labels): every
+    change that shows is still seen, and a frame that sets the same ticks again costs no redraw."""
+    from matplotlib.ticker import MaxNLocator
+
+    fig, ax = _canvas()
+    live = LiveFigure(fig, dpi=40)
+    draws = []
+    for change in (lambda: None,
+                   lambda: ax.set_xticks([0, 5, 10]),                        # fixed ticks: redrawn
+                   lambda: ax.set_xticks([0, 5, 10]),                        # the same again: not
+                   lambda: ax.set_xticks([0, 2, 10]),                        # other values: redrawn
+                   lambda: ax.set_xticklabels(["a", "b", "c"]),              # labels: redrawn
+                   lambda: ax.set_xticklabels(["a", "b", "c"]),              # the same labels: not
+                   lambda: ax.yaxis.set_major_locator(MaxNLocator(3)),       # a locator: redrawn
+                   lambda: ax.yaxis.set_major_locator(MaxNLocator(3)),       # a new one, the same settings: not
+                   lambda: ax.yaxis.set_major_locator(MaxNLocator(5))):      # other settings: redrawn
+        live.frame(lambda change=change: (_curve(ax, 0.0), change()))
+        draws.append(live.full_draws + live.restored)
+    assert np.diff(draws).tolist() == [1, 0, 1, 1, 0, 1, 0, 1]

@@ -427,3 +427,41 @@ def test_the_candy_wrappers_panels_are_drawn_in_the_page(lab_and_browser):
             masks.append(a)
         # at 150 degrees of twist LBS pinches the middle of the tube, DQS keeps it round
         assert _iou(*masks) < 0.85 and masks[0].sum() < masks[1].sum()
+
+
+def test_the_tube_app_sends_its_leg_as_s_and_its_target(monkeypatch):
+    """Chapter 07's leg in the page: the wire skins to the IK pose's vertices, with the chain and the target."""
+    from coursekit.viz.widgets import ch07
+
+    monkeypatch.setenv("COURSEKIT_WIDGET_RENDERER", "page")
+    if not render.available():
+        pytest.skip("VTK cannot render off screen here (the tube app draws with matplotlib)")
+    app = ch07.tube_app(background=False)
+    assert app.image is app.view and not app.view.fallbacks
+    for x, pole in ((1.0, (0.0, 1.0, 0.0)), (-3.0, (0.0, 0.0, 1.0))):
+        app.sliders["x"].value = x
+        app.pole.value = pole
+        state = _wire(app.view)
+        got, want = _replay(state), app.limb.vertices
+        assert np.max(np.abs(got - want)) <= 1e-5 * np.linalg.norm(np.ptp(want, axis=0))
+        target = [s.value for s in app.sliders.values()]
+        assert app.view.marker == pytest.approx(target)
+        chain = np.frombuffer(state["skeleton"], "<f4").reshape(-1, 3)
+        np.testing.assert_allclose(chain, app.limb.result.positions, atol=1e-5)
+    assert app.image.value[:4] == b"\x89PNG"  # the still: the pyvista frame (drawn in the caller here)
+
+
+@pytest_browser
+def test_the_tube_leg_is_drawn_in_the_page_like_the_still(lab_and_browser):
+    code = "import coursekit as ck\napp = ck.viz.widgets.ch07.tube_app()\napp"
+    with _app_page(lab_and_browser, "tube.ipynb", code) as page:
+        _move_and_wait(page, 1)  # x 2.0 -> 2.1
+        (shot,) = page.evaluate(_CANVASES)
+        canvas, still = _decode(shot["canvas"]), _decode(shot["still"])
+        assert canvas.shape == (960, 1280, 3) and still.shape == (480, 640, 3)  # drawn at 2x, the still at 1x
+        canvas = canvas[::2, ::2]
+        _keep(canvas, still, "ch07-tube")
+        background = np.array([255, 255, 255])
+        # the still's axes widget sits in the lower left corner: compare above it
+        a, b = _mask(canvas[:380], background), _mask(still[:380], background)
+        assert a.sum() > 2000 and _iou(a, b) > 0.9, (a.sum(), _iou(a, b))

@@ -42,7 +42,7 @@ def _px(n: float, dpi: int, scale: float = base.App.scale) -> int:
 
 def _sprite():
     app = ck.viz.widgets.ch01.sprite_player()
-    return app, app.image, (_px(8.4, 66), _px(3.9, 66)), lambda: setattr(app.frame, "value", 3)
+    return app, app.image, (_px(8.4, 66), _px(4.3, 66)), lambda: setattr(app.frame, "value", 3)
 
 
 def _puppet():
@@ -192,13 +192,13 @@ def test_path_app_plays_through_its_player():
     assert app.frame.value == 1 + 3 * step and app.redraws.count == n + 1  # the slider moved without a draw of its own
     assert _looks_like_figure(app.image.value, shown(1 + 3 * step))
     app.play.playing = True
-    app.player.tick(1000)  # far past the end: stops on the last point
-    assert app.frame.value == 200 and not app.play.playing and app.redraws.count == n + 2
+    app.player.tick(1000)  # far past the end: stops on the last point (and the stop redraws its readouts once)
+    assert app.frame.value == 200 and not app.play.playing and app.redraws.count == n + 3
     assert _looks_like_figure(app.image.value, shown(200))
     app.play.value = 0  # the stop button: back to 0 moves nothing, draws nothing
-    assert app.frame.value == 200 and app.redraws.count == n + 2
+    assert app.frame.value == 200 and app.redraws.count == n + 3
     app.player.tick(1)  # Play after the end writes the word again from the first point
-    assert app.frame.value == 1 + step and app.redraws.count == n + 3 and app.player.ticks == 1004
+    assert app.frame.value == 1 + step and app.redraws.count == n + 4 and app.player.ticks == 1004
     app.frame.value = 150  # the slider still seeks, and Play goes on from there
     app.player.tick(2)
     assert app.frame.value == 150 + 2 * step and _looks_like_figure(app.image.value, shown(150 + 2 * step))
@@ -498,6 +498,38 @@ def test_the_playhead_slider_moves_with_the_figure_not_with_the_tick(make, slide
     app.redraw()
     assert drawn and getattr(app, slider).value == pytest.approx(playhead(app))
     assert app.redraws.count == 3  # the first frame, the skipped one, this one: setting the slider drew nothing more
+
+
+def test_the_pages_echo_of_a_playhead_is_not_a_seek():
+    """The page's slider sends a value the kernel set back, snapped to its step (0.35000000000000003 comes
+    back as 0.35): that must not move the model (it would jump the puppet, and every frame sent ahead
+    would be wrong); a student's step does. While playing, the slider sends no continuous updates at all
+    (an echo could cross the next set), and after the Play it does again."""
+    app = ck.viz.widgets.ch02.puppet_app()
+    assert app.time.continuous_update
+    app.play.playing = True
+    assert not app.time.continuous_update
+    app.player.tick(7)
+    app.play.playing = False
+    assert app.time.continuous_update
+    t, step = app.rig.skeleton_controller.time, app.time.step
+    assert app.time.value == t == 0.35000000000000003
+    n = app.redraws.count
+    app.time.value = 0.35  # the page's echo
+    assert app.rig.skeleton_controller.time == t and app.redraws.count == n
+    app.time.value = 0.35 + step  # a student's arrow key: one step on from where the slider shows
+    assert app.rig.skeleton_controller.time == pytest.approx(0.35 + step) and app.redraws.count == n + 1
+    app.time.value = 0.35  # and back: the echo's value is forgotten once the student moved the slider
+    assert app.rig.skeleton_controller.time == pytest.approx(0.35) and app.redraws.count == n + 2
+
+
+def test_a_swept_slider_is_quiet_while_playing_too():
+    app = ck.viz.widgets.ch07.path_app(points=300)
+    app.play.playing = True
+    app.player.tick()
+    assert not app.frame.continuous_update
+    app.play.playing = False
+    assert app.frame.continuous_update
 
 
 def test_player_step_plays_without_the_play_and_checks_its_input():

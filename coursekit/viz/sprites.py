@@ -21,6 +21,8 @@ __all__ = [
     "draw_sheet_grid",
     "draw_sheet_cell",
     "sheet_cell_title",
+    "draw_keyframe_timeline",
+    "draw_playhead",
     "plot_magnifier",
     "controller_cells",
     "plot_strip",
@@ -151,6 +153,55 @@ def draw_sheet_cell(ax, sheet: SpriteSheet, index: int, origin: str = "bottom-le
             ax.add_patch(FancyArrowPatch((0, 0), (u0, v0), arrowstyle="-|>", mutation_scale=12, color="crimson",
                                          lw=1.5)),
             *ax.plot([u0], [v0], "o", color="crimson", ms=5)]
+
+
+def draw_keyframe_timeline(ax, durations) -> list:
+    """What :func:`draw_playhead` draws over: the keyframes as boxes along the time axis, each numbered.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        A thin axes: its x axis becomes the controller's time ``t`` in seconds, ``0..T``.
+    durations : sequence of float
+        The keyframes' durations :math:`d_i` (seconds): keyframe i spans :math:`[t_i, t_i + d_i)`,
+        :math:`t_i = \\sum_{j<i} d_j`.
+
+    Returns
+    -------
+    list of matplotlib.artist.Artist
+    """
+    from matplotlib.patches import Rectangle
+
+    d = np.asarray(durations, dtype=float)
+    starts = np.concatenate([[0.0], np.cumsum(d)])
+    out = []
+    for i, (t0, di) in enumerate(zip(starts[:-1], d)):
+        out.append(ax.add_patch(Rectangle((t0, 0.0), di, 1.0, fill=False, lw=0.6, ec="0.45")))
+        out.append(ax.text(t0 + di / 2, 0.5, str(i), ha="center", va="center", fontsize=7, color="0.35"))
+    ax.set(xlim=(0.0, starts[-1]), ylim=(0.0, 1.0), yticks=[])
+    ax.set_xlabel("controller time t (s): the keyframes along it", fontsize=8)
+    ax.tick_params(labelsize=7, length=2)
+    return out
+
+
+def draw_playhead(ax, durations, current: int, time: float, direction: int = 1) -> list:
+    """The playhead over :func:`draw_keyframe_timeline`: keyframe ``current`` filled, a line at ``time``.
+
+    The line is where ``t`` is; the box it is in is ``current``, and how far along that box it is, ``param``.
+    A small arrow head on the line points the way the playhead moves (``direction``, -1 while a pingpong
+    plays back or the rate is negative).
+
+    Returns
+    -------
+    list of matplotlib.artist.Artist
+    """
+    from matplotlib.patches import Rectangle
+
+    d = np.asarray(durations, dtype=float)
+    t0 = float(np.sum(d[:current]))
+    return [ax.add_patch(Rectangle((t0, 0.0), d[current], 1.0, fc="#f4c7c3", ec="crimson", lw=1.2, zorder=0.5)),
+            ax.axvline(time, color="crimson", lw=1.5),
+            *ax.plot([time], [0.5], ">" if direction >= 0 else "<", color="crimson", ms=5)]
 
 
 def sheet_cell_title(sheet: SpriteSheet, index: int, origin: str = "bottom-left") -> str:
@@ -453,7 +504,8 @@ def draw_rig(ax, rig: CutoutRig, s: float | None = None, joints: bool = True, pl
     list of matplotlib.artist.Artist
         The parts' images, then the planes' outlines, bones and joints that were asked for.
     """
-    W = rig.part_world_matrices(s)
+    K = rig.world_matrices(s)
+    W = rig.part_world_matrices(s, K=K)
     frames = rig.part_frames()
     order = np.argsort([p.depth for p in rig.parts], kind="stable")
     out = []
@@ -471,7 +523,7 @@ def draw_rig(ax, rig: CutoutRig, s: float | None = None, joints: bool = True, pl
             c = corners[i]
             out += ax.plot(*np.vstack([c, c[:1]]).T, color="0.5", lw=0.7, zorder=10)
     if joints:
-        out += draw_bones(ax, rig.hierarchy.parents, rig.world_matrices(s)[:, :2, 3], markersize=4)
+        out += draw_bones(ax, rig.hierarchy.parents, K[:, :2, 3], markersize=4)
     return out
 
 

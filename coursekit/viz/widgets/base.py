@@ -24,10 +24,13 @@ Why the pieces are as they are:
   into one more draw afterwards, so ``N`` fast slider moves cost at most two draws, not ``N``, and
   the kernel stays free to take the next event. Without a kernel (tests, scripts) the draw runs in
   the caller, so a test sees the new image as soon as it sets a slider.
-- **A player** (:class:`Player`): an ``ipywidgets.Play`` whose ticks advance the model at a fixed
-  rate, ``ticks * interval`` of animation time, however long a frame takes to draw. Ticks that come
-  while a frame is being drawn advance the model and are drawn together: frames are skipped, never
-  queued, so the animation keeps real time.
+- **A player** (:class:`Player`): a Play whose ticks advance the model at a fixed rate, ``ticks *
+  interval`` of animation time, however long a frame takes to draw. Ticks that come while a frame
+  is being drawn advance the model and are drawn together: frames are skipped, never queued. Where
+  the page draws, the Play is a :class:`~coursekit.viz.widgets.play.PagePlay` (its clock in the page,
+  by wall time), and each frame message carries the frames of the next ticks
+  (:meth:`Player.upcoming`), which the page shows as the ticks come: Play does not wait on the round
+  trip to the kernel. Elsewhere it is an ``ipywidgets.Play``.
 
 State that a handler changes and a draw reads is guarded by :attr:`App.lock` (handlers run under
 it; a draw takes it while it reads the model, not while it renders).
@@ -36,6 +39,7 @@ it; a draw takes it while it reads the model, not while it renders).
 from __future__ import annotations
 
 import contextlib
+import functools
 import threading
 import time
 import traceback
@@ -256,6 +260,11 @@ class App:
     #: glyphs, and the measured step latency was worse (``benchmarks/widgets.py``).
     page_figures: bool = True
 
+    #: Whether, once the figure rests (:attr:`still_delay`), the app's ``draw`` runs once more with its
+    #: :class:`Player`'s :meth:`~Player.upcoming` as if playing: the page then has the first Play ticks'
+    #: frames before Play is pressed (for apps whose ``draw`` sends frames ahead).
+    prefetch_play: bool = False
+
     #: Image pixels per CSS pixel (the device-pixel ratio drawn for): 2 draws at twice the
     #: resolution and shows it at half, crisp on high-DPI screens and no larger on others.
     scale: float = 2.0
@@ -266,6 +275,7 @@ class App:
         # per thread: a change made quietly on the drawer thread must not silence a student's change
         # of the same slider handled meanwhile on the kernel's thread
         self._quiet = threading.local()
+        self._set_quietly: dict[int, object] = {}  # widget id -> the value last set inside quiet()
         self.redraws = CoalescedRedraw(self._locked_draw, live_kernel() if background is None else background,
                                        on_error=self._report_error)
         self.widget = None
@@ -275,6 +285,7 @@ class App:
         self._live_dirty = False
         self._live_stills_due = False
         self._live_settle = Settle(self._ask_live_stills, self.still_delay)
+        self._prefetching = False
 
     # -- what a subclass provides ------------------------------------------------------------------
 
@@ -325,7 +336,7 @@ class App:
         """
 
         def callback(change):
-            if self._quiet_counts().get(id(widget)):
+            if self._quiet_counts().get(id(widget)) or self._echo(widget, change):
                 return
             if handler is not None:
                 with self.lock:
@@ -337,7 +348,12 @@ class App:
 
     @contextlib.contextmanager
     def quiet(self, *widgets):
-        """Change ``widgets`` (e.g. a slider that follows the playhead) without running their handlers."""
+        """Change ``widgets`` (e.g. a slider that follows the playhead) without running their handlers.
+
+        The page's slider may send such a value back snapped to its step (a playhead at 0.35 s on a
+        slider of step 0.0253 comes back as 0.3543): that echo is not a student's move either, and is
+        not observed (:meth:`_echo`).
+        """
         counts = self._quiet_counts()
         for w in widgets:
             counts[id(w)] = counts.get(id(w), 0) + 1
@@ -346,6 +362,25 @@ class App:
         finally:
             for w in widgets:
                 counts[id(w)] -= 1
+                self._set_quietly[id(w)] = getattr(w, "value", None)
+
+    def _echo(self, widget, change) -> bool:
+        """True for the page's slider sending back, snapped to its step, a value set inside :meth:`quiet`.
+
+        A student's move lands at least half a step away from it (a step from the snapped value), so
+        it is never taken for an echo; after one, the set value is forgotten.
+        """
+        import numbers
+
+        set_value = self._set_quietly.get(id(widget))
+        new, step = change.get("new"), getattr(widget, "step", None)
+        if set_value is None or not all(isinstance(x, numbers.Real) and not isinstance(x, bool)
+                                        for x in (set_value, new, step)):
+            return False
+        if abs(new - set_value) < step / 2:
+            return True
+        self._set_quietly.pop(id(widget), None)
+        return False
 
     def _quiet_counts(self) -> dict[int, int]:
         """This thread's count of :meth:`quiet` blocks open per widget id."""
@@ -388,7 +423,7 @@ class App:
             return CanvasView(scale=self.scale)
         return self.image_widget()
 
-    def show_live(self, widget, live, draw) -> None:
+    def show_live(self, widget, live, draw, key=None, tick: int = 0, ahead=()) -> None:
         """Show ``live``'s frame of ``draw`` (which adds the frame's artists) in ``widget`` (from :meth:`figure_widget`).
 
         An ``ipywidgets.Image`` gets the PNG, ``self.show_png(widget, live.frame(draw))``. A
@@ -396,6 +431,11 @@ class App:
         that changed); its ``value``, an Agg still of the frame, is made with the first frame, then
         only once nothing has been drawn for :attr:`still_delay` seconds (on the drawer thread), or for
         every frame when the app draws in the caller (tests, scripts: ``value`` is always the frame).
+
+        While a :class:`Player` plays, ``tick`` is its :attr:`Player.value` and ``ahead`` the
+        ``(key, draw)`` of the ticks after it (:meth:`Player.upcoming`): the page view shows those as the
+        Play reaches them (:meth:`CanvasView.show`); ``key`` names the state ``draw`` draws, so that a
+        frame drawn before is sent again, not recorded again. An ``Image`` shows the frame alone.
         """
         from .canvas import CanvasView
 
@@ -407,7 +447,9 @@ class App:
         if first:
             self.show_png(widget, live.frame(draw))  # what the view shows until its first ops frame
             return
-        widget.show(live, draw)
+        widget.show(live, draw, key=key, tick=tick, ahead=ahead, stop=(lambda: self._live_dirty) if self._prefetching else None)
+        if self._prefetching:
+            return  # the still is being made: this frame was drawn for the frames ahead it carries
         if self.redraws.background:
             self._live_settle.poke()
         else:
@@ -423,6 +465,15 @@ class App:
         with self.lock:
             for widget, live, draw in list(self._live_views.values()):
                 self.show_png(widget, live.frame(draw))
+        player = getattr(self, "player", None)
+        if self.prefetch_play and isinstance(player, Player) and not player.play.playing and not self._live_dirty:
+            # at rest: the first ticks' frames go to the page now, so that Play starts without waiting
+            # for them (given up as soon as a redraw is asked for: a student's move goes first)
+            self._prefetching = True
+            try:
+                self.draw()
+            finally:
+                self._prefetching = False
 
     def css_size(self, image) -> tuple[float, float]:
         """``(width, height)`` in CSS pixels that ``image`` is shown at (its natural size), from its PNG."""
@@ -447,6 +498,32 @@ class App:
 
     def _repr_mimebundle_(self, **kwargs):
         return self.widget._repr_mimebundle_(**kwargs)
+
+
+def _play_widget():
+    """The Play widget class of a :class:`Player`: a :class:`~coursekit.viz.widgets.play.PagePlay` where
+    the page draws the frames (:func:`page_rendering`), else ``ipywidgets.Play`` (:func:`_quiet_play`)."""
+    if page_rendering():
+        from .play import PagePlay
+
+        return PagePlay
+    return _quiet_play()
+
+
+@functools.cache
+def _quiet_play():
+    """``ipywidgets.Play`` whose ``value`` the kernel does not echo back to the page that set it.
+
+    ipywidgets echoes every state update a page sends (for other views of the same widget); for a
+    Play that is one more message for the page to take on every tick.
+    """
+    import ipywidgets as W
+    import traitlets
+
+    class Play(W.Play):
+        value = traitlets.CInt(0, help="Int value").tag(sync=True, echo_update=False)
+
+    return Play
 
 
 class Player:
@@ -481,16 +558,24 @@ class Player:
 
     Attributes
     ----------
-    play : ipywidgets.Play
+    play : PagePlay or ipywidgets.Play
+        A :class:`~coursekit.viz.widgets.play.PagePlay` where the page draws (:func:`page_rendering`).
     dt : float
         Seconds per tick.
     ticks : int
         Ticks handled so far (by the Play and by :meth:`step`).
     """
 
+    #: Seconds between two updates of a readout (:meth:`due`) while playing: each is a message and a
+    #: layout in the page, and the page's own Play timer slips when the page is busy.
+    readout_every: float = 0.25
+
+    #: Ticks whose frames :meth:`upcoming` makes while playing: 6 ticks of 50 ms is 0.3 s of Play that
+    #: the page shows without the kernel, more than a busy 2-core machine's round trip to it.
+    ahead: int = 20
+
     def __init__(self, app: App, advance=None, interval: int = 100, description: str = "play", follow=None,
                  update=None):
-        import ipywidgets as W
 
         from ...errors import AnimationError
 
@@ -504,8 +589,13 @@ class Player:
         self.dt = self.interval / 1000.0
         self.ticks = 0
         self._last = 0
-        self.play = W.Play(value=0, min=0, max=10**9, step=1, interval=self.interval, description=description)
+        self.play = _play_widget()(value=0, min=0, max=10**9, step=1, interval=self.interval, description=description)
+        # (a PagePlay where the page draws: its clock runs in the page by wall time, see play.py)
         app.on(self.play, self._on_value)
+        self._swept: dict[int, object] = {}  # the sliders sweep() has moved
+        self._continuous: dict[int, bool] = {}  # their continuous_update before the Play started
+        self._due: dict[str, float] = {}  # when each readout was last updated (due())
+        self.play.observe(self._on_playing, names="playing")
 
     def _advance(self, dt: float, ticks: int):
         self.ticks += ticks
@@ -517,6 +607,52 @@ class Player:
             out = self.advance(ticks * dt, ticks)
         return out
 
+    @property
+    def value(self) -> int:
+        """The Play's value the model has been advanced to (0 before the first tick and after stop)."""
+        return self._last
+
+    def upcoming(self, state, step) -> list:
+        """While playing, the states of the next :attr:`ahead` ticks, for a page view to show as they come.
+
+        Parameters
+        ----------
+        state : object
+            A snapshot of the model as of :attr:`value` (read under ``app.lock``).
+        step : callable
+            ``step(state, dt)`` returns the state one tick of ``dt`` seconds later, as the Play's
+            handler will make it, without changing ``state``; None ends the list (the end of a range
+            that stops the Play).
+
+        Returns
+        -------
+        list
+            Empty unless the Play is playing (or the app is sending the first ticks' frames at rest,
+            :attr:`App.prefetch_play`).
+        """
+        out: list = []
+        if not (self.play.playing or self.app._prefetching):
+            return out
+        for _ in range(self.ahead):
+            state = step(state, self.dt)
+            if state is None:
+                break
+            out.append(state)
+        return out
+
+    def drive(self, *views) -> None:
+        """Let each page view follow the Play's value in the page, not through the kernel.
+
+        For views that show frames sent ahead (:meth:`CanvasView.show`,
+        :meth:`~coursekit.viz.widgets.meshview.SkinnedMeshView.set_frame`): the view's ``play`` names
+        this Play, and its page side listens to the Play's model (anywidget's ``host.getModel``). A
+        ``jslink`` would do the same with a message to the kernel, and its echo back, per tick and view.
+        PNG images are skipped.
+        """
+        for view in views:
+            if view.has_trait("play"):
+                view.play = self.play
+
     def show_playhead(self, value) -> None:
         """Set the :attr:`follow` slider to ``value`` (the playhead of the frame being shown) without seeking.
 
@@ -525,6 +661,48 @@ class Player:
         if self.follow is not None and self.follow.value != value:
             with self.app.quiet(self.follow):
                 self.follow.value = value
+
+    def due(self, name: str = "readout") -> bool:
+        """Whether the readout ``name`` (an HTML readout, the playhead slider) should be updated now.
+
+        Always when the Play is not playing; while it plays, once every :attr:`readout_every` seconds
+        (the figure is still drawn every tick). When the Play stops, the app redraws once, so that
+        every readout shows the last state.
+        """
+        now = time.monotonic()
+        if self.play.playing and now - self._due.get(name, -1e9) < self.readout_every:
+            return False
+        self._due[name] = now
+        return True
+
+    def moves(self, *sliders) -> None:
+        """Say that ``advance`` sets these sliders (inside :meth:`App.quiet`): they are quiet while playing
+        (see :meth:`_on_playing`). :attr:`follow` and the sliders :meth:`sweep` moves need not be named."""
+        for slider in sliders:
+            if id(slider) not in self._swept:
+                self._swept[id(slider)] = slider
+                if self.play.playing:
+                    self._on_playing({"new": True})
+
+    def _on_playing(self, change) -> None:
+        """While playing, the sliders the Play moves (:attr:`follow`, the ones :meth:`sweep` moves) do not
+        send continuous updates.
+
+        The page's slider sends back every value the kernel sets in it when ``continuous_update`` is on
+        (noUiSlider's "update" event fires for a programmatic set too), snapped to its step, and such an
+        echo can cross the kernel's next set on the way: taken for a student's seek, it would jump the
+        model back a tick or two, and every frame sent ahead would be wrong. A student can still drag
+        one while it plays (the figure follows on release); when Play stops they are live again.
+        """
+        sliders = [w for w in (self.follow, *self._swept.values()) if w is not None and w.has_trait("continuous_update")]
+        for w in sliders:
+            if change["new"]:
+                self._continuous.setdefault(id(w), w.continuous_update)
+                w.continuous_update = False
+            elif id(w) in self._continuous:
+                w.continuous_update = self._continuous.pop(id(w))
+        if not change["new"]:
+            self.app.redraw()  # the readouts held back while playing (due()) show the last state
 
     def _on_value(self, change):
         new = int(change["new"])
@@ -568,6 +746,7 @@ class Player:
         the range again. For an ``advance`` whose model is the slider's value; it is changed inside
         :meth:`App.quiet` (the Player's own redraw draws it).
         """
+        self.moves(slider)
         start = slider.min if slider.value >= slider.max else slider.value
         with self.app.quiet(slider):
             slider.value = min(start + ticks * step, slider.max)

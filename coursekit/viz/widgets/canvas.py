@@ -28,6 +28,7 @@ a Gouraud-shaded mesh or a hatch) is sent as an Agg PNG instead and counted in
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 import math
 import threading
@@ -81,9 +82,13 @@ class Frame:
         ``[rect, first vertex, vertex count]``: ``rect = [x, y, w, h]`` pixels or None, a path of 0 vertices for none.
     pictures : list of str
         Keys of the pictures the image ops draw.
+    id : int
+        Unique in the process: once a page has a frame, the kernel names it by its id.
     """
 
     def __init__(self, width: int, height: int, vertices, codes, table, styles, clips, pictures):
+        self.id = next(_frame_ids)
+        self._buffers: list[bytes] | None = None
         self.width, self.height = int(width), int(height)
         self.vertices = vertices
         self.codes = codes
@@ -93,11 +98,18 @@ class Frame:
         self.pictures = pictures
 
     def header(self, background: str) -> dict:
-        return {"kind": "frame", "size": [self.width, self.height], "background": background,
+        return {"id": self.id, "size": [self.width, self.height], "background": background,
                 "styles": self.styles, "clips": self.clips, "pictures": self.pictures}
 
     def buffers(self) -> list[bytes]:
-        return [self.vertices.astype("<f4").tobytes(), self.codes.tobytes(), self.table.astype("<i4").tobytes()]
+        if self._buffers is None:  # a frame kept by its state is sent again and again: its bytes once
+            self._buffers = [self.vertices.astype("<f4").tobytes(), self.codes.tobytes(),
+                             self.table.astype("<i4").tobytes()]
+        return self._buffers
+
+
+#: Frame ids, unique in the process (a page keeps frames by id).
+_frame_ids = itertools.count(1)
 
 
 class _Pictures:
@@ -482,54 +494,121 @@ class CanvasView(anywidget.AnyWidget):
         Bytes of the frame messages and images sent.
     last : Frame or None
         The last ops frame sent (None before the first, or after a fallback).
+    last_background : str
+        The key of the background :attr:`last` is drawn over.
+    recordings : int
+        Frames recorded (frames kept by their state and sent again are not recorded again).
     """
 
     _esm = Path(__file__).with_name("canvas.js")
     value = traitlets.Bytes(b"").tag(sync=True)
     scale = traitlets.Float(2.0).tag(sync=True)
+    #: The ``ipywidgets.Play`` whose value the page follows itself (:meth:`~coursekit.viz.widgets.base.Player.drive`):
+    #: it shows the frame sent ahead for each tick as the tick comes, without waiting for the kernel.
+    play = anywidget.WidgetTrait().tag(sync=True)
 
     #: Backgrounds and pictures the kernel keeps to send again to a page that asks for them.
     keep: int = 8
+    #: Recorded frames kept by their key (:meth:`show`): a Play that loops, or comes back over the same
+    #: states, sends them again without recording them again.
+    recorded_kept: int = 256
+    #: Frames sent lately that the page still keeps (its ``KEEP.frames`` is 160): they go by id.
+    page_keeps: int = 96
+    #: Frames ahead recorded for one message at most (15-30 ms each): the rest come with the next ones.
+    record_ahead: int = 4
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.fallbacks = 0
         self.frames = 0
         self.sent_bytes = 0
+        self.recordings = 0
         self._frame_lock = threading.RLock()
         self._backgrounds: OrderedDict[str, bytes] = OrderedDict()
+        self._recorded: OrderedDict = OrderedDict()  # (id(live), key) -> (live, Frame, background key)
         self._sent: set[str] = set()
-        self._last: tuple[dict, list[bytes]] | None = None
+        self._page_frames: OrderedDict[int, None] = OrderedDict()  # ids of the frames the page keeps (of the last sent)
+        self._last: tuple | None = None
         self.last: Frame | None = None
+        self.last_background = ""
         self.on_msg(self._on_page)
 
     # -- the kernel's side of the exchange ---------------------------------------------------------
 
-    def show(self, live, draw) -> bool:
-        """Record ``live``'s frame of ``draw`` and send its ops (or, if it cannot be recorded, its PNG); True for ops."""
+    def show(self, live, draw, key=None, tick: int = 0, ahead=(), stop=None) -> bool:
+        """Record ``live``'s frame of ``draw`` and send its ops (or, if it cannot be recorded, its PNG); True for ops.
+
+        Parameters
+        ----------
+        live : LiveFigure
+        draw : callable
+            Adds the frame's artists (see :meth:`LiveFigure.record`).
+        key : hashable, optional
+            Names the state ``draw`` draws, so that its recorded frame is kept and reused (None: record it every time).
+        tick : int
+            The Play's value this frame is for (0 when nothing plays).
+        ahead : sequence of (key, draw)
+            The frames of ticks ``tick + 1, tick + 2, ...`` as the model will make them: the page shows
+            each when the Play reaches its tick, if the kernel's own frame for it has not come first.
+            Those not recorded before are recorded up to :attr:`record_ahead` of them; the message
+            ends there (the next one goes on from where it ended).
+        stop : callable, optional
+            Asked before each frame ahead is recorded: True ends the message there (a student's move
+            came, and its frame should not wait for these).
+        """
         try:
-            frame = record(live, draw)
+            with self._frame_lock:
+                shown = [self._frame_of(live, draw, key)]
+                budget = self.record_ahead
+                for k, d in ahead:
+                    # frames recorded before cost nothing; new ones at most record_ahead a message, so that
+                    # the first message of a Play goes at once and the next ones lengthen what the page has
+                    if not self._has(live, k):
+                        if budget <= 0 or (stop is not None and stop()):
+                            break
+                        budget -= 1
+                    shown.append(self._frame_of(live, d, k))
         except RecordingError:
             with self._frame_lock:
                 self.fallbacks += 1
                 png = live.frame(draw)
-                key = f"png{self.frames}"
-                self._backgrounds[key] = png
+                name = f"png{self.frames}"
+                self._backgrounds[name] = png
                 self._trim()
-                header = {"kind": "frame", "size": list(live.canvas.get_width_height()), "background": key,
+                header = {"size": list(live.canvas.get_width_height()), "background": name,
                           "styles": [], "clips": [], "pictures": []}
-                self._send_frame(header, [b"", b"", b""], [key])
+                self._send_frames(int(tick), [(None, name, header)], [name])
             self.last = None
             return False
         with self._frame_lock:
-            self.last = frame
-            key = live.background_key
-            if key not in self._backgrounds:
-                self._backgrounds[key] = image_png(live.background_rgba())
-            self._backgrounds.move_to_end(key)
-            self._trim()
-            self._send_frame(frame.header(key), frame.buffers(), [key, *frame.pictures])
+            self.last, self.last_background = shown[0]
+            for _, background in shown:
+                self._backgrounds.move_to_end(background)
+            self._send_frames(int(tick), [(f, bg, None) for f, bg in shown],
+                              [k for f, bg in shown for k in (bg, *f.pictures)])
         return True
+
+    def _has(self, live, key) -> bool:
+        kept = None if key is None else self._recorded.get((id(live), key))
+        return kept is not None and kept[0] is live and kept[2] in self._backgrounds
+
+    def _frame_of(self, live, draw, key) -> tuple[Frame, str]:
+        """The recorded frame of ``draw`` over ``live``'s background and that background's key (kept by ``key``)."""
+        if self._has(live, key):
+            kept = self._recorded[(id(live), key)]
+            self._recorded.move_to_end((id(live), key))
+            return kept[1], kept[2]
+        frame = record(live, draw)
+        self.recordings += 1
+        background = live.background_key
+        if background not in self._backgrounds:
+            self._backgrounds[background] = image_png(live.background_rgba())  # now: the next record may change it
+        self._trim()
+        if key is not None:
+            self._recorded[(id(live), key)] = (live, frame, background)  # holds live: its id is not reused
+            while len(self._recorded) > self.recorded_kept:
+                self._recorded.popitem(last=False)
+        return frame, background
 
     def _trim(self) -> None:
         while len(self._backgrounds) > self.keep:
@@ -540,17 +619,40 @@ class CanvasView(anywidget.AnyWidget):
         png = self._backgrounds.get(key)
         return png if png is not None else _pictures.png.get(key)
 
-    def _send_frame(self, header: dict, buffers: list[bytes], assets: list[str]) -> None:
-        """Send the assets the page has not had (in order, before the frame) and the frame, unless it is the last one again."""
-        if self._last is not None and self._last == (header, buffers):
+    def _send_frames(self, tick: int, frames: list, assets: list[str]) -> None:
+        """Send the assets the page has not had (in order, before the frames) and one message of the frames
+        of ticks ``tick, tick + 1, ...``, unless it is the last message again.
+
+        ``frames`` holds ``(frame, background, header)``: a recorded :class:`Frame` over ``background``
+        (``header`` None), or a PNG fallback's header (``frame`` None). A frame the page was sent
+        lately goes as ``{"ref": id}``, without its buffers.
+        """
+        heads, buffers = [], []
+        for frame, background, header in frames:
+            if frame is None:
+                heads.append(header)
+                buffers += [b"", b"", b""]
+            elif frame.id in self._page_frames:
+                self._page_frames.move_to_end(frame.id)
+                heads.append({"ref": frame.id})
+            else:
+                heads.append(frame.header(background))
+                buffers += frame.buffers()
+                self._page_frames[frame.id] = None
+        while len(self._page_frames) > self.page_keeps:
+            self._page_frames.popitem(last=False)
+        message = {"kind": "frames", "tick": tick, "frames": heads}
+        same = [(bg, f.width, f.height, f.styles, f.clips, f.pictures, f.buffers()) if f is not None else h
+                for f, bg, h in frames]
+        if self._last is not None and self._last[4] == (tick, same):
             return  # a redraw of the same state: the page shows it already
         for key in dict.fromkeys(assets):
             if key not in self._sent:
                 self._send_asset(key)
-        self.send(header, buffers)
-        self._last = (header, buffers)
+        self.send(message, buffers)
+        self._last = (message, frames, tick, assets, (tick, same))
         self.frames += 1
-        self.sent_bytes += sum(map(len, buffers)) + len(json.dumps(header))
+        self.sent_bytes += sum(map(len, buffers)) + len(json.dumps(message))
 
     def _send_asset(self, key: str) -> None:
         png = self.asset(key)
@@ -572,4 +674,8 @@ class CanvasView(anywidget.AnyWidget):
                     if isinstance(key, str):
                         self._send_asset(key)
             if content.get("kind") in ("hello", "need") and self._last is not None:
-                self.send(*self._last)
+                # whole frames: a new view (a reloaded page, a second view) has none of the ones named lately
+                self._page_frames.clear()
+                _, frames, tick, assets, _ = self._last
+                self._last = None
+                self._send_frames(tick, frames, assets)

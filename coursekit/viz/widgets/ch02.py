@@ -27,6 +27,16 @@ def _snapshot(rig):
     return r
 
 
+def _updated(rig, dt: float):
+    """A snapshot of ``rig`` one ``update(dt)`` on (the Play's next tick; ``rig`` is unchanged)."""
+    return _snapshot(rig).update(dt)
+
+
+def _playheads(rig) -> tuple:
+    """What a frame of the puppet shows, as a key: the interpolation and every controller's playhead."""
+    return rig.interpolation, tuple((c.current, round(c.time, 9)) for c in rig.controllers)
+
+
 def puppet_figure(rig, channel: tuple[str, str] = ("leg_front", "angle")):
     """The rig now, and one channel of one joint over the key-pose loop for the three interpolations."""
     fig = _puppet_canvas(rig, channel)
@@ -93,6 +103,9 @@ class PuppetApp(App):
     widget : ipywidgets.VBox
     """
 
+    #: Frames of the first Play ticks go to the page once the figure rests (App.prefetch_play).
+    prefetch_play = True
+
     def __init__(self, rig=None, interval: int = 50, dpi: int = 66, background: bool | None = None):
         import ipywidgets as W
 
@@ -113,6 +126,7 @@ class PuppetApp(App):
         self.rate = W.FloatSlider(value=1.0, min=-2.0, max=2.0, step=0.25, description="rate")
         self.readout = W.HTML()
         self.image = self.figure_widget()
+        self.player.drive(self.image)
         self.channel = ("leg_front", "angle")
         self.live: LiveFigure | None = None  # made by the first draw, again when the interpolation changes
         self._live_interpolation = ""
@@ -136,11 +150,20 @@ class PuppetApp(App):
     def draw(self) -> None:
         with self.lock:  # the playheads as they are now; ticks may move them on while the figure draws
             rig = _snapshot(self.rig)
+            tick = self.player.value
+            coming = self.player.upcoming(rig, _updated)
         if self.live is None or self._live_interpolation != rig.interpolation:  # another curve is the thick one
             self.live = LiveFigure(_puppet_canvas(rig, self.channel), dpi=self.dpi * self.scale)
             self._live_interpolation = rig.interpolation
         axes = self.live.fig.axes
-        self.show_live(self.image, self.live, lambda: _draw_puppet(axes, rig, self.channel, self._cells))
+
+        def frame(rig):
+            return lambda: _draw_puppet(axes, rig, self.channel, self._cells)
+
+        self.show_live(self.image, self.live, frame(rig), key=_playheads(rig), tick=tick,
+                       ahead=[(_playheads(r), frame(r)) for r in coming])
+        if not self.player.due():
+            return  # while playing, the slider and readout a few times a second (the figure every tick)
         sc = rig.skeleton_controller
         self.player.show_playhead(sc.time)
         frames = rig.part_frames()
@@ -164,6 +187,9 @@ class GBotApp(App):
     #: the controls, so that both fit a 1280 x 800 window.
     figsize = (3.6, 4.4)
 
+    #: Frames of the first Play ticks go to the page once the figure rests (App.prefetch_play).
+    prefetch_play = True
+
     def __init__(self, interval: int = 50, dpi: int = 100, background: bool | None = None):
         import ipywidgets as W
 
@@ -182,8 +208,10 @@ class GBotApp(App):
         self.animation = W.Dropdown(options=names, value="walk" if "walk" in names else names[0], description="animation")
         self.time = W.FloatSlider(value=0.0, min=0.0, max=1.0, step=0.02, description="t (s)", readout_format=".2f")
         self.player = Player(self, self._advance, self.interval)
+        self.player.moves(self.time)
         self.play = self.player.play
         self.image = self.figure_widget()
+        self.player.drive(self.image)
         self.live: LiveFigure | None = None
         self._bounds: dict = {}  # animation -> (lo, hi) of gBot over it
         self._images: list = []  # gBot's images, drawn again frame after frame (draw_gbot)
@@ -202,18 +230,24 @@ class GBotApp(App):
 
         if self.live is None:
             self.live = LiveFigure(self._canvas(), dpi=self.dpi * self.scale)
-        anim, t = self.animation.value, self.time.value
+        with self.lock:
+            anim, t, length = self.animation.value, self.time.value, self.time.max
+            tick = self.player.value
+            coming = self.player.upcoming(t, lambda t, dt: (t + dt) % length)
         if anim not in self._bounds:  # one view for the whole animation: frames do not move it
             self._bounds[anim] = gbot_bounds(self.scene, anim)
-        posed, K = gbot_pose(self.scene, anim, t)
         (ax,) = self.live.fig.axes
 
-        def frame():
-            set_gbot_view(ax, *self._bounds[anim])
-            draw_gbot(ax, self.scene, self.atlas, posed, K, images=self._images)
-            title_text(ax, gbot_title(anim, t), fontsize=9)
+        def frame(t):
+            def draw():
+                posed, K = gbot_pose(self.scene, anim, t)
+                set_gbot_view(ax, *self._bounds[anim])
+                draw_gbot(ax, self.scene, self.atlas, posed, K, images=self._images)
+                title_text(ax, gbot_title(anim, t), fontsize=9)
+            return (anim, round(t, 9)), draw
 
-        self.show_live(self.image, self.live, frame)
+        key, draw = frame(t)
+        self.show_live(self.image, self.live, draw, key=key, tick=tick, ahead=[frame(n) for n in coming])
 
     def _canvas(self):
         """The figure and its empty axes (the frames draw gBot and its title, and set the animation's limits)."""

@@ -152,6 +152,7 @@ class SkinningApp(App):
         self.time = W.FloatSlider(value=0.0, min=0.0, max=max(duration, 1e-3), step=1.0 / self.fps, description="time (s)",
                                   readout_format=".2f", style=style, continuous_update=True, layout=W.Layout(width="420px"))
         self.player = Player(self, self._advance, int(1000 / self.fps))
+        self.player.moves(self.time)
         self.play = self.player.play
         self.joint = W.Dropdown(options=[(names[j], j) for j in joints], value=joint, description="weights of",
                                 style=style, layout=W.Layout(width="260px"))
@@ -167,7 +168,7 @@ class SkinningApp(App):
                                   title=None, pixel_ratio=self.view_scale)
         self.view = self._page_view(size) if page_rendering() else None
         if self.view is not None:
-            W.jslink((self.play, "value"), (self.view, "tick"))  # in the page: Play's ticks reach the view at once
+            self.player.drive(self.view)  # in the page: Play's ticks reach the view at once
         self.image = self.image_widget() if self.view is None else self.view
         self.timings: dict = {}
         self.history: list[dict] = []

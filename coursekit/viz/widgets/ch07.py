@@ -16,11 +16,13 @@ figure and redraw only what a state changes over its background
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 
 from .. import ik as vik
 from ..figure import Figure, image_png, title_text
-from .base import App, Player
+from .base import App, Player, Settle, page_rendering
 from .live import LiveFigure
 
 __all__ = ["BackgroundCache", "IKApp", "PathApp", "TubeApp", "ik_app", "path_app", "tube_app", "ik_figure", "path_figure", "tube_figure"]
@@ -264,6 +266,9 @@ class PathApp(App):
     #: Points of the path per Play tick: 160 points a second, the 1210 points of "hello" in 7.6 s.
     points_per_tick = 8
 
+    #: Frames of the first Play ticks go to the page once the figure rests (App.prefetch_play).
+    prefetch_play = True
+
     def __init__(self, word: str = "hello", lengths=(1.0, 0.8, 0.6), points: int = 1210, method: str = "dls",
                  background: bool | None = None):
         import ipywidgets as W
@@ -282,6 +287,7 @@ class PathApp(App):
         self.info = W.HTML()
         self.readout = self.info
         self.image = self.figure_widget()
+        self.player.drive(self.image)
         self.trace = None
         self.live = BackgroundCache(_path_canvas(self.path, self.pen_down), dpi=self.dpi * self.scale)
         self._retrace(None)
@@ -304,10 +310,18 @@ class PathApp(App):
 
     def draw(self) -> None:
         with self.lock:
-            trace, k, limits = self.trace, self.frame.value - 1, self._limits
+            trace, k, limits, solver = self.trace, self.frame.value - 1, self._limits, self.solver.value
+            tick = self.player.value
+            last = self.frame.max - 1
+            # as sweep() moves the slider: points_per_tick on, until the end of the path (where Play stops)
+            coming = self.player.upcoming(k, lambda k, _dt: None if k >= last else min(k + self.points_per_tick, last))
         ax = self.live.fig.axes[0]
-        self.show_live(self.image, self.live, lambda: _draw_path(ax, self.chain, self.path, trace, k, self.pen_down,
-                                                                 limits))
+
+        def frame(k):
+            return (solver, k), lambda: _draw_path(ax, self.chain, self.path, trace, k, self.pen_down, limits)
+
+        key, draw = frame(k)
+        self.show_live(self.image, self.live, draw, key=key, tick=tick, ahead=[frame(n) for n in coming])
 
 
 def path_app(word: str = "hello", lengths=(1.0, 0.8, 0.6), points: int = 1210, method: str = "dls",
@@ -379,10 +393,44 @@ class TubeApp(App):
             render.notice()
         if self._pv is not None:
             self._build_scene()
+        self.view = self._page_view() if self._pv is not None and page_rendering() else None
+        if self.view is not None:
+            self.image = self.view
         for w in (*self.sliders.values(), self.pole):
             self.on(w)
         self.widget = W.VBox([W.HBox(list(self.sliders.values())), self.pole, self.info, self.image])
         self.start()
+
+    #: The page view's camera: pyvista's of :meth:`_plotter` (VTK's 30 degree view angle).
+    CAMERA = SimpleNamespace(position=(0.5, 0.5, 24.0), focal_point=(0.5, 0.5, 0.0), up=(0.0, 1.0, 0.0),
+                             view_angle=30.0)
+
+    def _page_view(self):
+        """The leg drawn by the page at 2x (:class:`~coursekit.viz.widgets.meshview.SkinnedMeshView`): the
+        mesh sent once, then a frame is S = K B of its joints, the joints and the target; the pyvista
+        PNG is its still, made once the sliders rest."""
+        from . import meshview as mv
+
+        view = mv.SkinnedMeshView(size=self.size, view_scale=self.scale)
+        why = mv.page_unsupported(self.asset)
+        if why is not None:
+            view.fall_back(why)
+            return view
+        # the bones as the still draws them: hip -> knee -> foot, the IK chain's points (the foot is no joint of the skin)
+        view.set_mesh(mv.mesh_buffers(self.asset, "lbs"), len(self.asset.skins[0].joints), [[0, 1], [1, 2]])
+        view.set_colors(np.tile(self._pv.Color("lightsteelblue").float_rgb, (self.asset.vertex_count, 1)))
+        # the box every pose and target stays in: the sliders' range, and the leg around its hip
+        view.set_camera(self.CAMERA, np.array([[-4.5, -4.5, -4.5], [4.5, 4.5, 4.5]]))
+        view.background = mv.hex_colors([self._pv.Color(self._pv.global_theme.background).float_rgb])[0]
+        view.xray = True  # pyvista's mesh is 85 % opaque: the bones inside show through
+        view.on_fallback(lambda _reason: self.redraw())  # no WebGL2 in the page: PNG frames from now on
+        self._settle = Settle(self._ask_still, self.still_delay)
+        self._still = True
+        return view
+
+    def _ask_still(self) -> None:
+        self._still = True
+        self.redraw()
 
     def _state(self):
         with self.lock:
@@ -436,6 +484,14 @@ class TubeApp(App):
         if self._pv is None:
             self.show_figure(self.image, tube_figure(limb.vertices, self.faces, r, target), dpi=80)
             return
+        if self.view is not None and not self.view.png_frames:
+            with self.view.hold_sync():
+                self.view.marker = [float(x) for x in target]
+                self.view.set_frame(self.asset.skinning_matrices_from(limb.world), "lbs", r.positions)
+            still, self._still = self._still or not self.redraws.background, False
+            if not still:
+                self._settle.poke()
+                return
         with render.RENDER_LOCK:
             if self._pl is None:
                 self._pl = render.gl_call(self._plotter)
@@ -445,7 +501,8 @@ class TubeApp(App):
                 mesh.Modified()  # VTK re-reads the points only when told they changed
             self._pl.reset_camera_clipping_range()  # else a leg bent toward the camera is cut by the last frame's near plane
             rgb = render.offscreen_image(self._pl)
-        self.show_png(self.image, image_png(rgb), scale=1.0)  # software GL: 1x keeps a frame fast
+        # software GL: 1x keeps a frame fast (the page view draws its frames at 2x; this is its still)
+        self.show_png(self.image, image_png(rgb), scale=1.0)
 
 
 def tube_app(vtk: bool | None = None, background: bool | None = None) -> TubeApp:

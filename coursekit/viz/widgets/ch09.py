@@ -127,6 +127,7 @@ class CandyApp(App):
         if self.backend == "pyvista" and page_rendering():
             self.views = self._page_views()
             self.view = W.HBox(list(self.views))
+        self.player.drive(*self.views, self.plot)
         self.on(self.motion, self._on_motion)
         self.on(self.angle, self._on_angle)
         self.widget = W.VBox([W.HBox([self.motion, self.play]), self.angle, self.readout, self.view, self.plot])
@@ -187,18 +188,28 @@ class CandyApp(App):
         self.redraw()
 
     def _send_page(self, motion: str, degrees: float) -> None:
-        """Both panels' frame: the tube's two skinning matrices at ``degrees`` (each panel converts for its method)."""
+        """Both panels' frame: the tube's two skinning matrices at ``degrees`` (each panel converts for its method),
+        and while playing those of the next ticks' angles (the page shows them as the ticks come)."""
         import math
 
         from ...skinning.measure import joint_skin
 
         with self.lock:
-            if self._shown.get("page") == (motion, degrees):
+            tick = self.player.value
+            if self._shown.get("page") == (motion, degrees, tick):
                 return
             S = joint_skin(self.asset, math.radians(degrees), motion)
+            coming = self.player.upcoming(degrees, self._next_angle(motion))
+            ahead = [([joint_skin(self.asset, math.radians(d), motion)], None) for d in coming]
             for view, method in zip(self.views, ("lbs", "dqs")):
-                view.set_frame([S], method)
-            self._shown["page"] = (motion, degrees)
+                view.set_frame([S], method, tick=tick, ahead=ahead)
+            self._shown["page"] = (motion, degrees, tick)
+
+    def _next_angle(self, motion: str):
+        """``step(degrees, dt)`` for :meth:`Player.upcoming`: the angle one Play tick on, as :meth:`_advance`
+        moves the slider (None at the range's end, where the Play stops)."""
+        _, hi, step = self.RANGES[motion]
+        return lambda d, _dt: None if d >= hi else _degrees(min(d + step, hi))
 
     def _draw_page(self, motion: str, degrees: float, still: bool) -> None:
         """Send the frame's two skinning matrices to both panels; the pyvista still once nothing moves."""
@@ -338,6 +349,9 @@ class CandyApp(App):
         motion, deg = self.motion.value, _degrees(self.angle.value)
         still, self._still = self._still or not self.redraws.background, False
         self._draw(motion, deg, still)  # first: the 3D view is what follows the hand
+        self._draw_plot(motion, deg)
+        if not self.player.due():
+            return  # while playing, the readout a few times a second (the views and the plot every tick)
         m = self._measure(motion, deg)
         word = "middle ring radius" if motion == "twist" else "joint ring, least distance to the joint"
         flip = ""
@@ -348,10 +362,21 @@ class CandyApp(App):
             f"<b>{motion} {deg:.0f}°</b>: {word} / r: LBS <b>{m.lbs_radius[0]:.3f}</b>, DQS <b>{m.dqs_radius[0]:.3f}</b>; "
             f"volume / rest: LBS <b>{m.lbs_volume[0]:.3f}</b>, DQS <b>{m.dqs_volume[0]:.3f}</b>{flip}"
         )
+
+    def _draw_plot(self, motion: str, deg: float) -> None:
+        """The sweep plot's mark at ``deg`` (and while playing, the next ticks' marks, for the page)."""
         if self._shown.get("plot") != (motion, deg):
             live = self._sweep(motion)
             axes, gaps = live.fig.axes, self._gaps[motion]
-            self.show_live(self.plot, live, lambda: D.draw_candy_mark(axes, deg, gaps=gaps))
+            with self.lock:
+                tick = self.player.value
+                coming = self.player.upcoming(deg, self._next_angle(motion))
+
+            def mark(d):
+                return (motion, d), lambda: D.draw_candy_mark(axes, d, gaps=gaps)
+
+            key, draw = mark(deg)
+            self.show_live(self.plot, live, draw, key=key, tick=tick, ahead=[mark(d) for d in coming])
             self._shown["plot"] = (motion, deg)
 
 

@@ -59,9 +59,36 @@ def _signature(ax) -> tuple:
         return tuple(sig)
     for axis in (ax.xaxis, ax.yaxis):
         sig.append(axis.get_label_text())
-        sig.append(tuple(np.round(axis.get_majorticklocs(), 12)))
-        sig.append(tuple(t.get_text() for t in axis.get_majorticklabels()))
+        sig.append(_ticks(axis))
     return tuple(sig)
+
+
+def _ticks(axis) -> tuple:
+    """What decides an axis's major ticks and their labels, given its limits (in the signature already).
+
+    Fixed ticks and labels (``set_xticks``, ``set_xticklabels``) by their values; any other locator or
+    formatter by its type and settings (its ticks follow from the limits). Formatting the tick labels
+    themselves costs 2-4 ms an axes: the signature is taken on every frame.
+    """
+    from matplotlib.ticker import FixedFormatter, FixedLocator
+
+    loc, fmt = axis.get_major_locator(), axis.get_major_formatter()
+    if isinstance(loc, FixedLocator):
+        where: tuple = ("fixed", tuple(np.round(loc.locs, 12)), loc.nbins)
+    else:
+        where = (type(loc), _settings(loc))
+    what = ("fixed", tuple(fmt.seq)) if isinstance(fmt, FixedFormatter) else (type(fmt), _settings(fmt))
+    return where, what
+
+
+#: A locator's or formatter's attributes that are its state as it last formatted (set from the ticks
+#: it was given), not its settings: in the signature they would differ before and after a draw.
+_DERIVED = frozenset({"axis", "locs", "_locs", "offset", "_offset", "orderOfMagnitude", "_orderOfMagnitude",
+                      "format", "_format", "_sublabels"})
+
+
+def _settings(obj) -> tuple:
+    return tuple(sorted((k, repr(v)) for k, v in vars(obj).items() if k not in _DERIVED))
 
 
 class LiveFigure:

@@ -25,6 +25,7 @@ void main() {
 }`;
 const BONE = [0x30 / 255, 0x30 / 255, 0x30 / 255];
 const JOINT = [0xd6 / 255, 0x27 / 255, 0x28 / 255];
+const MARKER = [0xdc / 255, 0x14 / 255, 0x3c / 255];  // crimson: a target (pyvista's sphere of the tube app)
 
 // A Bytes trait arrives as a DataView (or ArrayBuffer) into the message's buffer, maybe at an offset
 // that is not a multiple of 4: copy it out so that a Float32Array or Int32Array can view it.
@@ -69,7 +70,13 @@ function hexColor(hex) {
   return [((n >> 16) & 255) / 255, ((n >> 8) & 255) / 255, (n & 255) / 255];
 }
 
-function render({ model, el }) {
+function followPlay(model, host, then) {
+  // the Play widget `play` names, as a model of this page (anywidget's host, 0.10 and later)
+  const ref = model.get("play");
+  if (ref && host && host.getModel) host.getModel(ref).then(then, (e) => console.warn(`coursekit: no Play: ${e}`));
+}
+
+function render({ model, el, host }) {
   el.classList.add("ck-view", "ck-mesh-view");  // ck-view: the benchmark's contract, shared with canvas.js
   el.setAttribute("data-ck-frame", "0");
   el.style.position = "relative";
@@ -299,20 +306,28 @@ function render({ model, el }) {
       const nx = (-dy / len) * half * halfW, ny = (dx / len) * half * halfH;
       quad([[qa, nx, ny, 0, 1], [qb, nx, ny, 0, 1], [qb, -nx, -ny, 0, -1], [qa, -nx, -ny, 0, -1]], BONE);
     }
-    const r = 5 * s;  // pyvista's joints: 10 px spheres at 1x
-    for (const q of clip) {
-      if (q[3] <= 0) continue;
+    const disc = (q, r, colour) => {
+      if (q[3] <= 0) return;
       const ax = r * halfW, ay = r * halfH;
-      quad([[q, -ax, -ay, -1, -1], [q, ax, -ay, 1, -1], [q, ax, ay, 1, 1], [q, -ax, ay, -1, 1]], JOINT);
+      quad([[q, -ax, -ay, -1, -1], [q, ax, -ay, 1, -1], [q, ax, ay, 1, 1], [q, -ax, ay, -1, 1]], colour);
+    };
+    for (const q of clip) disc(q, 5 * s, JOINT);  // pyvista's joints: 10 px spheres at 1x
+    const marker = model.get("marker") || [];
+    if (marker.length === 3) {
+      const [x, y, z] = marker;
+      disc([0, 1, 2, 3].map((r) => viewProjection[r] * x + viewProjection[4 + r] * y + viewProjection[8 + r] * z
+        + viewProjection[12 + r]), 8 * s, MARKER);
     }
     return new Float32Array(out);
   };
 
   // The frame to draw: the kernel's (skin, skeleton), or while playing the one sent ahead for the
-  // Play's tick now (`tick` follows the Play in the page, see meshview.py); `shownTick` is the tick of
+  // Play's tick now (the page follows the Play itself, see meshview.py); `shownTick` is the tick of
   // the frame on the canvas, so that a kernel frame for an older tick, arriving late, is not drawn.
   let shownTick = -1;
   let next = null;
+  let play = null;  // the Play's model, once found (none: the kernel's frames alone)
+  const playTick = () => (play ? play.get("value") : 0);
   const frameFor = (tick) => {
     const i = tick - model.get("frame_tick") - 1;
     const J = model.get("joint_count");
@@ -454,21 +469,28 @@ function render({ model, el }) {
   el.ckStats = { arrived: 0, drawn: 0, drawMs: 0 };
   on("skin", () => { el.ckStats.arrived += 1; });
   on("skin", () => {
-    if (model.get("frame_tick") < shownTick) return;  // already past it: drawn from the frames sent ahead
+    // already past it, drawn from the frames sent ahead (after a stop, the kernel's frames show again
+    // whatever tick the last one shown had)
+    if (model.get("frame_tick") < shownTick && playTick() >= shownTick) return;
     shownTick = model.get("frame_tick");
     next = null;
     schedule();
   });
-  on("tick", () => {
-    const tick = model.get("tick");
+  const onTick = () => {
+    const tick = playTick();
     if (tick <= 0 || tick < shownTick) { shownTick = -1; return; }  // stopped, or played again from 0
     const frame = frameFor(tick);
     if (!frame) return;  // not sent ahead: the kernel's frame for it will come
     shownTick = tick;
     next = frame;
     schedule();
+  };
+  followPlay(model, host, (m) => {
+    play = m;
+    m.on("change:value", onTick);
+    cleanups.push(() => m.off("change:value", onTick));
   });
-  on("skeleton method xray edges show_skeleton view_matrix projection background reach", schedule);
+  on("skeleton marker method xray edges show_skeleton view_matrix projection background reach", schedule);
   on("size view_scale", () => { sizeUp(); schedule(); });
   canvas.addEventListener("webglcontextlost", (e) => { e.preventDefault(); webgl = false; showStill(); });
 

@@ -409,6 +409,8 @@ class SkinnedMeshView(anywidget.AnyWidget):
     skeleton = T.Bytes(b"").tag(sync=True)
     bones = T.Bytes(b"").tag(sync=True)
     show_skeleton = T.Bool(True).tag(sync=True)
+    #: A point ``[x, y, z]`` drawn as a crimson disc over the mesh (a target), or ``[]`` for none.
+    marker = T.List(T.Float(), default_value=[]).tag(sync=True)
     xray = T.Bool(False).tag(sync=True)
     edges = T.Bool(False).tag(sync=True)
     view_matrix = T.List(T.Float(), default_value=list(np.eye(4).ravel())).tag(sync=True)
@@ -417,10 +419,10 @@ class SkinnedMeshView(anywidget.AnyWidget):
     label = T.Unicode("").tag(sync=True)
     key = T.Dict().tag(sync=True)
     frame = T.Int(0).tag(sync=True)
-    # Play without waiting for the kernel: `tick` follows the Play's value in the page (a jslink), and
-    # `ahead` holds the frames of the ticks after `frame_tick` (the tick of the frame in `skin`), as the
-    # kernel will compute them; the page draws each tick's frame as the tick comes
-    tick = T.Int(0).tag(sync=True)
+    # Play without waiting for the kernel: the page follows the Play widget `play` itself (its value, in
+    # the page), and `ahead` holds the frames of the ticks after `frame_tick` (the tick of the frame in
+    # `skin`), as the kernel will compute them; the page draws each tick's frame as the tick comes
+    play = anywidget.WidgetTrait().tag(sync=True)
     frame_tick = T.Int(0).tag(sync=True)
     ahead = T.Bytes(b"").tag(sync=True)
     ahead_skeleton = T.Bytes(b"").tag(sync=True)
@@ -497,7 +499,8 @@ class SkinnedMeshView(anywidget.AnyWidget):
         """Send one frame: the palette of ``skins`` (per skin ``(j, 4, 4)`` S) and the joint positions ``(m, 3)``.
 
         ``tick`` is the Play's value this frame is for; ``ahead``, ``(skins, skeleton)`` of the ticks
-        after it, lets the page play on by itself while the next messages are under way
+        after it (``skeleton`` None for a view without one), lets the page play on by itself while the
+        next messages are under way
         (``(n, j, 3 or 2, 4) float32`` and ``(n, m, 3) float32`` on the wire).
 
         Returns
@@ -515,6 +518,7 @@ class SkinnedMeshView(anywidget.AnyWidget):
             self.frame_tick = int(tick)
             if ahead or self.ahead:
                 self.ahead = b"".join(palette(S, method).tobytes() for S, _ in ahead)
-                self.ahead_skeleton = b"".join(np.ascontiguousarray(j, dtype=np.float32).tobytes() for _, j in ahead)
+                self.ahead_skeleton = b"".join(np.ascontiguousarray(j, dtype=np.float32).tobytes() for _, j in ahead
+                                               if j is not None)
             self.frame += 1
         return time.perf_counter() - t0
