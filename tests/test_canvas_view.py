@@ -532,23 +532,37 @@ def test_at_rest_the_first_play_ticks_frames_are_sent_ahead(page):
 
 @pytest.mark.browser
 def test_in_the_lab_play_draws_the_frames_sent_ahead_and_the_kernel_ends_where_the_page_stopped(tmp_path_factory):
-    """A live lab: the puppet's Play (a PagePlay, its clock in the page) draws frames the kernel sent
-    ahead, more of them than it sent messages; on pause the kernel's model is at the page's last tick."""
+    """A live lab: the puppet's Play (a PagePlay, its clock in the page) plays on from the frames the kernel
+    sent ahead while the kernel is busy with a cell; on pause the kernel's model is at the page's last tick."""
     cells = ["import coursekit as ck\napp = ck.viz.widgets.ch02.puppet_app()\napp",
-             "app.wait()\nc = app.rig.skeleton_controller\n"
-             "print(type(app.play).__name__, app.play.value, app.player.ticks, "
+             # run again, the kernel is busy: no frame can come while it sleeps (run all at the start does not sleep)
+             "import time\ntime.sleep(6 if globals().get('_again') else 0)\n_again = True",
+             "app.wait()\nc = app.rig.skeleton_controller\n_runs = globals().get('_runs', 0) + 1\n"
+             "print(_runs, type(app.play).__name__, app.play.value, app.player.ticks, "
              "round(c.time, 6), round(app.player.ticks * app.player.dt % c.total_duration, 6))"]
     with _lab_page(tmp_path_factory, "play", cells) as (page, root, errors, refused):
-        page.wait_for_timeout(2500)  # at rest: the first ticks' frames come ahead
-        page.locator(".widget-play button").first.click()
-        page.wait_for_function("document.querySelector('.ck-view').ckStats.ticks >= 40", polling=100)
-        page.locator(".widget-play button").nth(1).click()  # pause
+        # at rest, the first ticks' frames come ahead (the view then holds its own and record_ahead more)
+        page.wait_for_function("document.querySelector('.ck-view').ckStats.held >= 5", polling=200)
         stats = page.evaluate("document.querySelector('.ck-view').ckStats")
-        assert stats["drawn"] > stats["messages"], stats  # frames came ahead: more drawn than messages
-        assert stats["ticks"] - stats["missed"] >= 20, stats
-        page.wait_for_timeout(1000)
-        name, value, ticks, time, expected = _run_cell(page, 1, "PagePlay").split()
-        # the pause sent the page's last tick: the model played exactly that many ticks of 50 ms
-        assert int(value) == int(ticks) >= 40 and float(time) == pytest.approx(float(expected), abs=1e-6)
+        cell = page.locator(".jp-Notebook .jp-CodeCell").nth(1)
+        cell.locator(".jp-InputArea-editor").click()
+        page.keyboard.press("Shift+Enter")  # the sleep
+        page.locator(".widget-play button").first.click()
+        # six ticks of the page's clock: the first four have frames held, the kernel sends none meanwhile
+        page.wait_for_function(f"document.querySelector('.ck-view').ckStats.ticks >= {stats['ticks'] + 6}",
+                               polling=50)
+        during = page.evaluate("document.querySelector('.ck-view').ckStats")
+        page.locator(".widget-play button").nth(1).click()  # pause
+        # frames drawn and no message came: they were the ones sent ahead (each tick of the four is
+        # drawn unless the page stalled past it)
+        assert during["messages"] == stats["messages"] and during["drawn"] > stats["drawn"], (stats, during)
+        # the page sends the pause (and its last tick) once the kernel is idle again, after the sleep
+        for run in range(2, 60):
+            _, name, value, ticks, time, expected = _run_cell(page, 2, f"{run} PagePlay").split()
+            if int(value):
+                break
+            page.wait_for_timeout(500)
+        # the model played exactly the ticks of 50 ms the page's clock counted
+        assert int(value) == int(ticks) >= 4 and float(time) == pytest.approx(float(expected), abs=1e-6)
         assert not errors, errors
         assert not refused, f"the page asked for other ports: {refused[:3]}"

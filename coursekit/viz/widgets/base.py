@@ -350,9 +350,10 @@ class App:
     def quiet(self, *widgets):
         """Change ``widgets`` (e.g. a slider that follows the playhead) without running their handlers.
 
-        The page's slider may send such a value back snapped to its step (a playhead at 0.35 s on a
-        slider of step 0.0253 comes back as 0.3543): that echo is not a student's move either, and is
-        not observed (:meth:`_echo`).
+        The page's slider sends such a value back as it shows it, snapped to its step (a playhead at
+        0.35000000000000003 s comes back as 0.35): that echo is not a student's move either, and is not
+        observed (:meth:`_echo`). While a :class:`Player` plays, its sliders send no echoes at all
+        (:meth:`Player._on_playing`).
         """
         counts = self._quiet_counts()
         for w in widgets:
@@ -446,6 +447,8 @@ class App:
         self._live_views[id(widget)] = (widget, live, draw)
         if first:
             self.show_png(widget, live.frame(draw))  # what the view shows until its first ops frame
+            if self.redraws.background and self.prefetch_play:
+                self._live_settle.poke()  # and once it rests, the first Play ticks' frames
             return
         widget.show(live, draw, key=key, tick=tick, ahead=ahead, stop=(lambda: self._live_dirty) if self._prefetching else None)
         if self._prefetching:
@@ -527,7 +530,7 @@ def _quiet_play():
 
 
 class Player:
-    """An ``ipywidgets.Play`` that advances a model at a fixed rate, skipping frames rather than queueing them.
+    """A Play that advances a model at a fixed rate, skipping frames rather than queueing them.
 
     Every Play tick is ``interval`` milliseconds of animation time. The Play's value only counts ticks:
     a jump of ``k`` (ticks that arrived together) advances the model by ``k`` ticks at once, then the
@@ -570,13 +573,14 @@ class Player:
     #: layout in the page, and the page's own Play timer slips when the page is busy.
     readout_every: float = 0.25
 
-    #: Ticks whose frames :meth:`upcoming` makes while playing: 6 ticks of 50 ms is 0.3 s of Play that
-    #: the page shows without the kernel, more than a busy 2-core machine's round trip to it.
+    #: Ticks whose frames :meth:`upcoming` makes while playing: 20 ticks of 50 ms is 1 s of Play that
+    #: the page shows without the kernel, more than a busy 2-core machine's round trip and draw
+    #: (up to 0.4 s measured); frames not recorded before are recorded a few a message
+    #: (:attr:`CanvasView.record_ahead`).
     ahead: int = 20
 
     def __init__(self, app: App, advance=None, interval: int = 100, description: str = "play", follow=None,
                  update=None):
-
         from ...errors import AnimationError
 
         if (advance is None) == (update is None):
@@ -590,7 +594,6 @@ class Player:
         self.ticks = 0
         self._last = 0
         self.play = _play_widget()(value=0, min=0, max=10**9, step=1, interval=self.interval, description=description)
-        # (a PagePlay where the page draws: its clock runs in the page by wall time, see play.py)
         app.on(self.play, self._on_value)
         self._swept: dict[int, object] = {}  # the sliders sweep() has moved
         self._continuous: dict[int, bool] = {}  # their continuous_update before the Play started

@@ -123,7 +123,7 @@ function render({ model, el, host }) {
   el.setAttribute("data-ck-frame", "0");
   // what came and what was drawn (a benchmark reads it: ticks the page had no frame for, against
   // kernel frames that came too late to be drawn, tell a slow kernel from a slow page)
-  el.ckStats = { messages: 0, ticks: 0, missed: 0, late: 0, drawn: 0, drawMs: 0 };
+  el.ckStats = { messages: 0, ticks: 0, missed: 0, late: 0, drawn: 0, drawMs: 0, held: 0 };
 
   function sizeTo(w, h) {
     if (canvas.width !== w) canvas.width = w;
@@ -233,6 +233,7 @@ function render({ model, el, host }) {
       // since changed by a slider, say) go
       for (const t of [...byTick.keys()]) if (t < T || t >= T + frames.length) byTick.delete(t);
       frames.forEach((f, i) => { if (f) byTick.set(T + i, f); });
+      el.ckStats.held = byTick.size;
       const tick = playTick();
       el.ckStats.messages += 1;
       if (T < shownTick && tick >= shownTick) { el.ckStats.late += 1; return; }  // played past it on frames sent ahead

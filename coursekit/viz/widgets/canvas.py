@@ -17,6 +17,10 @@ to draw instead, and the page's ``<canvas>`` draws it (``canvas.js``):
   codes, an int32 table of ops). The background (the figure without the frame's artists, an Agg PNG)
   and each picture are sent once, named by a key; the page keeps the last few and asks for any it
   lacks (a reloaded page, a second view of the same widget).
+- While a Play plays, each message also holds the frames of the ticks after the kernel's (recorded
+  from the states the model will have, :meth:`~coursekit.viz.widgets.base.Player.upcoming`): the page
+  shows each as its tick comes. Frames are kept by the state they draw, so a loop is recorded once,
+  and a frame the page has is sent again by its id alone.
 - Its ``value`` trait is a PNG *still* of the frame drawn by Agg, as an ``ipywidgets.Image``'s
   would be: what tests, stored notebooks and :meth:`~coursekit.viz.widgets.base.App.css_size` read.
 
@@ -503,8 +507,8 @@ class CanvasView(anywidget.AnyWidget):
     _esm = Path(__file__).with_name("canvas.js")
     value = traitlets.Bytes(b"").tag(sync=True)
     scale = traitlets.Float(2.0).tag(sync=True)
-    #: The ``ipywidgets.Play`` whose value the page follows itself (:meth:`~coursekit.viz.widgets.base.Player.drive`):
-    #: it shows the frame sent ahead for each tick as the tick comes, without waiting for the kernel.
+    #: The Play whose value the page follows itself (:meth:`~coursekit.viz.widgets.base.Player.drive`): it
+    #: shows the frame sent ahead for each tick as the tick comes, without waiting for the kernel.
     play = anywidget.WidgetTrait().tag(sync=True)
 
     #: Backgrounds and pictures the kernel keeps to send again to a page that asks for them.
@@ -627,6 +631,10 @@ class CanvasView(anywidget.AnyWidget):
         (``header`` None), or a PNG fallback's header (``frame`` None). A frame the page was sent
         lately goes as ``{"ref": id}``, without its buffers.
         """
+        same = [(bg, f.width, f.height, f.styles, f.clips, f.pictures, f.buffers()) if f is not None else h
+                for f, bg, h in frames]
+        if self._last is not None and self._last[4] == (tick, same):
+            return  # a redraw of the same state: the page shows it already
         heads, buffers = [], []
         for frame, background, header in frames:
             if frame is None:
@@ -642,10 +650,6 @@ class CanvasView(anywidget.AnyWidget):
         while len(self._page_frames) > self.page_keeps:
             self._page_frames.popitem(last=False)
         message = {"kind": "frames", "tick": tick, "frames": heads}
-        same = [(bg, f.width, f.height, f.styles, f.clips, f.pictures, f.buffers()) if f is not None else h
-                for f, bg, h in frames]
-        if self._last is not None and self._last[4] == (tick, same):
-            return  # a redraw of the same state: the page shows it already
         for key in dict.fromkeys(assets):
             if key not in self._sent:
                 self._send_asset(key)

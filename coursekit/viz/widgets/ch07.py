@@ -349,7 +349,10 @@ _POLES = {"pole +y (elbow up)": (0.0, 1.0, 0.0), "pole -y (knee down)": (0.0, -1
 class TubeApp(App):
     """A 3D two-bone leg on chapter 06's skinned tube: move the target and pick the pole.
 
-    Drawn with pyvista off screen where VTK renders here (one plotter for the app's life, one PNG per
+    In a live JupyterLab the page draws it (:class:`~coursekit.viz.widgets.meshview.SkinnedMeshView`,
+    WebGL2 at 2x): the mesh goes once, a change sends S = K B of its two joints, the chain and the
+    target, and pyvista's PNG is the view's still, made once the sliders rest. Elsewhere it is drawn
+    with pyvista off screen where VTK renders here (one plotter for the app's life, one PNG per
     change, at 1x: software GL), else with matplotlib 3D after a one-line notice. ``vtk=False``
     forces matplotlib.
 
@@ -361,7 +364,9 @@ class TubeApp(App):
         ``"x"``, ``"y"``, ``"z"``: the target.
     pole : ipywidgets.Dropdown
     info : ipywidgets.HTML
-    image : ipywidgets.Image
+    image : ipywidgets.Image or SkinnedMeshView
+    view : SkinnedMeshView or None
+        The page-drawn view (the same as ``image``), where the page draws.
     limb : SkinnedLimb
         The last draw's pose: K, skinned vertices, IK result.
     backend : str
