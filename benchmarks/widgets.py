@@ -111,7 +111,7 @@ def _measure(page, steps: int, play_seconds: float, traffic: dict | None = None)
         play.click()
         page.wait_for_timeout(int(1000 * play_seconds))
         n, t1 = page.evaluate("[window.__ck.swaps.length, performance.now()]")
-        page.locator(".widget-play button").nth(1).click()  # stop (while playing, the first button is pause)
+        page.locator(".widget-play button").nth(1).click()  # pause (the buttons are play, pause, stop)
         seconds = (t1 - t0) / 1000
         row["fps"] = (n - before) / seconds
         if cdp is not None and traffic is not None:

@@ -593,7 +593,7 @@ class Player:
         self.dt = self.interval / 1000.0
         self.ticks = 0
         self._last = 0
-        self.play = _play_widget()(value=0, min=0, max=10**9, step=1, interval=self.interval, description=description)
+        self.play = _play_widget()(value=0, min=0, max=10**9, interval=self.interval, description=description)
         app.on(self.play, self._on_value)
         self._swept: dict[int, object] = {}  # the sliders sweep() has moved
         self._continuous: dict[int, bool] = {}  # their continuous_update before the Play started
@@ -755,6 +755,12 @@ class Player:
             slider.value = min(start + ticks * step, slider.max)
         if slider.value >= slider.max:
             self.stop()
+
+    @staticmethod
+    def sweep_next(end, step):
+        """``step(value, dt)`` for :meth:`upcoming` of a model that :meth:`sweep` moves: the value one tick
+        on, ``min(value + step, end)``, and None once at ``end`` (where the Play stops)."""
+        return lambda value, _dt: None if value >= end else min(value + step, end)
 
     def stop(self) -> None:
         """Stop playing."""

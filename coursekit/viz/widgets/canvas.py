@@ -532,7 +532,7 @@ class CanvasView(anywidget.AnyWidget):
         self._recorded: OrderedDict = OrderedDict()  # (id(live), key) -> (live, Frame, background key)
         self._sent: set[str] = set()
         self._page_frames: OrderedDict[int, None] = OrderedDict()  # ids of the frames the page keeps (of the last sent)
-        self._last: tuple | None = None
+        self._last: tuple | None = None  # (tick, frames, assets, their contents) of the last message sent
         self.last: Frame | None = None
         self.last_background = ""
         self.on_msg(self._on_page)
@@ -633,7 +633,7 @@ class CanvasView(anywidget.AnyWidget):
         """
         same = [(bg, f.width, f.height, f.styles, f.clips, f.pictures, f.buffers()) if f is not None else h
                 for f, bg, h in frames]
-        if self._last is not None and self._last[4] == (tick, same):
+        if self._last is not None and self._last[3] == same and self._last[0] == tick:
             return  # a redraw of the same state: the page shows it already
         heads, buffers = [], []
         for frame, background, header in frames:
@@ -654,7 +654,7 @@ class CanvasView(anywidget.AnyWidget):
             if key not in self._sent:
                 self._send_asset(key)
         self.send(message, buffers)
-        self._last = (message, frames, tick, assets, (tick, same))
+        self._last = (tick, frames, assets, same)
         self.frames += 1
         self.sent_bytes += sum(map(len, buffers)) + len(json.dumps(message))
 
@@ -680,6 +680,6 @@ class CanvasView(anywidget.AnyWidget):
             if content.get("kind") in ("hello", "need") and self._last is not None:
                 # whole frames: a new view (a reloaded page, a second view) has none of the ones named lately
                 self._page_frames.clear()
-                _, frames, tick, assets, _ = self._last
+                tick, frames, assets, _ = self._last
                 self._last = None
                 self._send_frames(tick, frames, assets)

@@ -3,7 +3,7 @@
 A keyframe controller chooses the cell; the app draws the plane (rasterized through the shader line
 ``uv * scale + offset``) next to the sheet with the chosen cell's UV rectangle, and under the plane the
 controller's timeline: the keyframes as boxes along ``t``, the playhead's box filled and a line at ``t``
-(so that ``current`` stepping while ``t`` glides is seen). Controls: an ``ipywidgets.Play`` that calls
+(so that ``current`` stepping while ``t`` glides is seen). Controls: a Play that calls
 ``controller.update(dt)`` on every tick, a frame slider (moves the playhead to the start of a frame,
 and follows it while playing), a mode dropdown and a rate slider (negative plays backwards). The
 figure is drawn by the page in a live JupyterLab and is a PNG elsewhere (see

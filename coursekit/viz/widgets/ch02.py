@@ -27,6 +27,11 @@ def _snapshot(rig):
     return r
 
 
+def _looped(t: float, seconds: float, length: float) -> float:
+    """gBot's time ``seconds`` after ``t`` on an animation of ``length`` seconds that loops."""
+    return (t + seconds) % length
+
+
 def _updated(rig, dt: float):
     """A snapshot of ``rig`` one ``update(dt)`` on (the Play's next tick; ``rig`` is unchanged)."""
     return _snapshot(rig).update(dt)
@@ -233,7 +238,7 @@ class GBotApp(App):
         with self.lock:
             anim, t, length = self.animation.value, self.time.value, self.time.max
             tick = self.player.value
-            coming = self.player.upcoming(t, lambda t, dt: (t + dt) % length)
+            coming = self.player.upcoming(t, lambda t, dt: _looped(t, dt, length))
         if anim not in self._bounds:  # one view for the whole animation: frames do not move it
             self._bounds[anim] = gbot_bounds(self.scene, anim)
         (ax,) = self.live.fig.axes
@@ -267,7 +272,7 @@ class GBotApp(App):
 
     def _advance(self, seconds: float, ticks: int) -> None:
         with self.quiet(self.time):
-            self.time.value = (self.time.value + seconds) % self.time.max
+            self.time.value = _looped(self.time.value, seconds, self.time.max)
 
 
 def gbot_app(background: bool | None = None) -> GBotApp:

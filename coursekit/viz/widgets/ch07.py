@@ -312,9 +312,8 @@ class PathApp(App):
         with self.lock:
             trace, k, limits, solver = self.trace, self.frame.value - 1, self._limits, self.solver.value
             tick = self.player.value
-            last = self.frame.max - 1
-            # as sweep() moves the slider: points_per_tick on, until the end of the path (where Play stops)
-            coming = self.player.upcoming(k, lambda k, _dt: None if k >= last else min(k + self.points_per_tick, last))
+            # as sweep() moves the slider (k is its value - 1)
+            coming = self.player.upcoming(k, self.player.sweep_next(self.frame.max - 1, self.points_per_tick))
         ax = self.live.fig.axes[0]
 
         def frame(k):

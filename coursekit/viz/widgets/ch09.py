@@ -209,7 +209,13 @@ class CandyApp(App):
         """``step(degrees, dt)`` for :meth:`Player.upcoming`: the angle one Play tick on, as :meth:`_advance`
         moves the slider (None at the range's end, where the Play stops)."""
         _, hi, step = self.RANGES[motion]
-        return lambda d, _dt: None if d >= hi else _degrees(min(d + step, hi))
+        swept = self.player.sweep_next(hi, step)
+
+        def next_angle(d, dt):
+            d = swept(d, dt)
+            return None if d is None else _degrees(d)
+
+        return next_angle
 
     def _draw_page(self, motion: str, degrees: float, still: bool) -> None:
         """Send the frame's two skinning matrices to both panels; the pyvista still once nothing moves."""

@@ -285,13 +285,10 @@ function render({ model, el, host }) {
     const s = model.get("view_scale");
     const halfW = 2 / canvas.width, halfH = 2 / canvas.height;  // one pixel in NDC
     const m = X.length / 3;
+    const project = (x, y, z) => [0, 1, 2, 3].map((r) => viewProjection[r] * x + viewProjection[4 + r] * y
+      + viewProjection[8 + r] * z + viewProjection[12 + r]);  // clip space (column-major matrix)
     const clip = [];
-    for (let i = 0; i < m; i++) {
-      const x = X[3 * i], y = X[3 * i + 1], z = X[3 * i + 2];
-      const q = [0, 1, 2, 3].map((r) => viewProjection[r] * x + viewProjection[4 + r] * y
-        + viewProjection[8 + r] * z + viewProjection[12 + r]);
-      clip.push(q);
-    }
+    for (let i = 0; i < m; i++) clip.push(project(X[3 * i], X[3 * i + 1], X[3 * i + 2]));
     const out = [];
     const push = (q, dx, dy, u, v, colour) => out.push(q[0] + dx * q[3], q[1] + dy * q[3], q[2], q[3], u, v, ...colour);
     const quad = (corners, colour) => {
@@ -313,11 +310,7 @@ function render({ model, el, host }) {
     };
     for (const q of clip) disc(q, 5 * s, JOINT);  // pyvista's joints: 10 px spheres at 1x
     const marker = model.get("marker") || [];
-    if (marker.length === 3) {
-      const [x, y, z] = marker;
-      disc([0, 1, 2, 3].map((r) => viewProjection[r] * x + viewProjection[4 + r] * y + viewProjection[8 + r] * z
-        + viewProjection[12 + r]), 8 * s, MARKER);
-    }
+    if (marker.length === 3) disc(project(...marker), 8 * s, MARKER);
     return new Float32Array(out);
   };
 

@@ -54,6 +54,5 @@ class PagePlay(anywidget.AnyWidget):
     report = traitlets.Int(100).tag(sync=True)
     min = traitlets.Int(0).tag(sync=True)
     max = traitlets.Int(10**9).tag(sync=True)
-    step = traitlets.Int(1).tag(sync=True)
     description = traitlets.Unicode("").tag(sync=True)
     disabled = traitlets.Bool(False).tag(sync=True)
